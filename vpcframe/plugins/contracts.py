@@ -1,0 +1,218 @@
+"""The typed contracts every plugin kind implements.
+
+A plugin is a class registered under an entry-point group (see :mod:`vpcframe.plugins.registry`).
+It declares ``config_class``, a dataclass derived from the kind's base config; the registry puts
+that dataclass into Hydra's ConfigStore under the matching config group, so that
+``strategy=<entry-point name>`` works with no yaml. The class is constructed with one instance of
+its config (``Plugin(config)``) and must validate every parameter in ``__init__`` (or in the
+config's ``__post_init__``), raising :class:`ValueError` that names the parameter, before any
+expensive work happens.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from vpcframe.types import Poses, SessionPair
+
+
+@dataclass
+class PluginConfig:
+    """Fields shared by every plugin config. ``name`` is the entry-point name, set by the registry."""
+
+    name: str = ""
+
+
+# --------------------------------------------------------------------------------------------
+# Datasets
+
+
+@dataclass
+class DatasetConfig(PluginConfig):
+    """Base config of dataset plugins."""
+
+
+class Dataset(ABC):
+    """Produces the training and test sessions of an experiment.
+
+    Contract of :meth:`load`: both sessions' images are ``(N, image_size, image_size, 3)`` uint8,
+    upright; poses sorted by time; the work (decoding, resizing, rendering) is cached under
+    ``cache_dir`` so a second call with the same parameters is fast.
+    """
+
+    kind: ClassVar[str] = "dataset"
+    config_class: ClassVar[type[DatasetConfig]] = DatasetConfig
+
+    def __init__(self, config: DatasetConfig) -> None:
+        self.config = config
+
+    @abstractmethod
+    def load(self, image_size: int, cache_dir: Path) -> SessionPair:
+        """Load (or build) the sessions at ``image_size`` × ``image_size`` pixels."""
+
+
+# --------------------------------------------------------------------------------------------
+# Strategies
+
+
+@dataclass
+class StrategyConfig(PluginConfig):
+    """Base config of partitioning strategies."""
+
+
+class Strategy(ABC):
+    """Partitions the training session into place classes.
+
+    Contract of :meth:`partition`: returns an ``(N,)`` int64 array with one label per training
+    image (in the session's time order), labels contiguous ``0..n_classes-1``, deterministic for
+    a given ``seed``. ``features`` is ``(N, D)`` float32 when :attr:`needs_features` is true and
+    ``None`` otherwise.
+    """
+
+    kind: ClassVar[str] = "strategy"
+    config_class: ClassVar[type[StrategyConfig]] = StrategyConfig
+    #: Whether :meth:`partition` needs appearance descriptors; the pipeline extracts them only then.
+    needs_features: ClassVar[bool] = False
+
+    def __init__(self, config: StrategyConfig) -> None:
+        self.config = config
+
+    def check_inputs(self, n_images: int) -> None:
+        """Raise :class:`ValueError` naming the parameter if it cannot work on ``n_images``.
+
+        Called by the pipeline right after the sessions load, before any features are computed.
+        """
+
+    @abstractmethod
+    def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
+        """Return the ``(N,)`` int64 contiguous labels of the training images."""
+
+
+# --------------------------------------------------------------------------------------------
+# Extractors
+
+
+@dataclass
+class ExtractorConfig(PluginConfig):
+    """Base config of feature extractors.
+
+    ``weights``: ``"imagenet"`` (pretrained), ``"path"`` (load ``weights_path``, a state dict) or
+    ``"none"`` (random initialisation); which ones a given extractor accepts is its own business.
+    ``image_size``: side in pixels of the square images the extractor expects.
+    """
+
+    weights: str = "imagenet"
+    weights_path: str | None = None
+    image_size: int = 128
+
+
+class Extractor(ABC):
+    """A pretrained CNN (or a classical descriptor) that gives appearance descriptors and a
+    backbone to fine-tune.
+
+    Tensors: images enter as ``(B, H, W, 3)`` uint8 (``H = W = input_size``); :meth:`preprocess`
+    turns them into ``(B, 3, H, W)`` float32 normalised as the network expects. The descriptor
+    model maps that to ``(B, descriptor_dim)`` float32; the backbone to ``(B, backbone_dim)``.
+    """
+
+    kind: ClassVar[str] = "extractor"
+    config_class: ClassVar[type[ExtractorConfig]] = ExtractorConfig
+
+    def __init__(self, config: ExtractorConfig) -> None:
+        self.config = config
+
+    @property
+    def input_size(self) -> int:
+        """Side in pixels of the square images this extractor wants (datasets load at it)."""
+        return int(self.config.image_size)
+
+    @property
+    @abstractmethod
+    def descriptor_dim(self) -> int:
+        """Length D of one appearance descriptor."""
+
+    @abstractmethod
+    def preprocess(self, images: Any) -> Any:
+        """``(B, H, W, 3)`` uint8 torch tensor → ``(B, 3, H, W)`` float32 normalised tensor."""
+
+    @abstractmethod
+    def build_descriptor_model(self) -> Any:
+        """A ``torch.nn.Module`` mapping preprocessed ``(B, 3, H, W)`` → ``(B, D)`` descriptors."""
+
+    @abstractmethod
+    def build_backbone(self) -> tuple[Any, int]:
+        """A fresh ``(module, F)``: the module maps preprocessed images to ``(B, F)`` features,
+        with pretrained weights loaded; the Lightning module adds a new K-way head on top."""
+
+    @abstractmethod
+    def fingerprint(self) -> dict[str, Any]:
+        """JSON-able identity of the weights and preprocessing, for the feature cache key."""
+
+
+# --------------------------------------------------------------------------------------------
+# Metrics
+
+
+@dataclass
+class MetricConfig(PluginConfig):
+    """Base config of metrics."""
+
+
+@dataclass(frozen=True)
+class EvalContext:
+    """Everything a metric may look at, for one evaluated partition.
+
+    Attributes:
+        logits: ``(M, C)`` float32 classifier scores for every test image (valid or not).
+        gt_labels: ``(M,)`` int64 ground-truth class of each test image, ``-1`` where invalid.
+        class_sizes: ``(C,)`` int64 number of training images in each class.
+        train_xy: ``(N, 2)`` float64 metres, training image positions.
+        train_labels: ``(N,)`` int64 class of each training image.
+        test_xy: ``(M, 2)`` float64 metres, true test image positions.
+    """
+
+    logits: np.ndarray
+    gt_labels: np.ndarray
+    class_sizes: np.ndarray
+    train_xy: np.ndarray
+    train_labels: np.ndarray
+    test_xy: np.ndarray
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """``(M,)`` bool mask of the valid test images (the set V of the spec)."""
+        return self.gt_labels >= 0
+
+
+class Metric(ABC):
+    """Scores a classifier on the test session.
+
+    :meth:`compute` returns metric values keyed by their short name (e.g. ``"sr_top1"``); the
+    pipeline logs them as ``test/<name>``. Invalid test images (``gt_labels == -1``) are left
+    out of every score.
+    """
+
+    kind: ClassVar[str] = "metric"
+    config_class: ClassVar[type[MetricConfig]] = MetricConfig
+
+    def __init__(self, config: MetricConfig) -> None:
+        self.config = config
+
+    @abstractmethod
+    def compute(self, ctx: EvalContext) -> dict[str, float]:
+        """Metric values for ``ctx``."""
+
+
+#: Base class of each plugin kind, by kind name.
+PLUGIN_BASES: dict[str, type] = {
+    "dataset": Dataset,
+    "strategy": Strategy,
+    "extractor": Extractor,
+    "metric": Metric,
+}

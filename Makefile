@@ -1,0 +1,35 @@
+# make run   - set up .venv if needed, run the default experiment (synthetic world, location, EfficientNet-Lite0)
+# make test  - set up, run the test suite
+# VENV=path  - keep the virtualenv elsewhere (CI keeps it in ~/.cache/vpcframe-venv)
+# ARGS=...   - Hydra overrides for make run, e.g. make run ARGS="strategy=time strategy.K=30"
+# PYTEST_ARGS=... - extra pytest arguments, e.g. make test PYTEST_ARGS="-m 'not slow'"
+
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.vpcframe-installed
+ARGS ?=
+PYTEST_ARGS ?=
+
+.PHONY: setup run test bench clean-outputs
+
+$(STAMP): pyproject.toml plugins/vpcframe-xy-kmeans/pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	# torch is admitted as a range (<=2.14.1) so pip takes the wheels on local disk.
+	$(BIN)/python -m pip install --quiet -e '.[dev]' -e plugins/vpcframe-xy-kmeans
+	@touch $(STAMP)
+
+setup: $(STAMP)
+
+run: setup
+	$(BIN)/vpcframe $(ARGS)
+
+test: setup
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+bench: setup
+	for script in bench/bench_*.py; do $(BIN)/python $$script || exit 1; done
+
+clean-outputs:
+	rm -rf outputs/runs outputs/multiruns outputs/mlflow.db

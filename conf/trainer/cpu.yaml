@@ -1,0 +1,5 @@
+# Single-process CPU training (the default).
+accelerator: cpu
+devices: 1
+strategy: auto
+precision: 32-true

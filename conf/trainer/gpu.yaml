@@ -1,0 +1,5 @@
+# One CUDA GPU, mixed precision.
+accelerator: gpu
+devices: 1
+strategy: auto
+precision: 16-mixed

@@ -1,0 +1,47 @@
+"""Example vpcframe strategy plugin: k-means on the (x, y) training positions."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.cluster import KMeans
+
+from vpcframe.plugins.contracts import Strategy, StrategyConfig
+from vpcframe.types import Poses
+
+
+@dataclass
+class XYKMeansConfig(StrategyConfig):
+    """``K``: requested number of classes (>= 1); ``n_init``: k-means restarts (>= 1)."""
+
+    K: int = 50
+    n_init: int = 3
+
+    def __post_init__(self) -> None:
+        if isinstance(self.K, bool) or not isinstance(self.K, int) or self.K < 1:
+            raise ValueError(f"strategy.K must be an integer >= 1, got {self.K!r}")
+        if self.n_init < 1:
+            raise ValueError(f"strategy.n_init must be >= 1, got {self.n_init!r}")
+
+
+class XYKMeansStrategy(Strategy):
+    """Classes are the k-means clusters of the training positions (heading ignored)."""
+
+    config_class = XYKMeansConfig
+    needs_features = False
+
+    def check_inputs(self, n_images: int) -> None:
+        if self.config.K > n_images:
+            raise ValueError(f"strategy.K={self.config.K} exceeds the {n_images} training images")
+
+    def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
+        self.check_inputs(len(poses))
+        km = KMeans(n_clusters=self.config.K, n_init=self.config.n_init, random_state=seed)
+        raw = km.fit_predict(poses.xy)
+        # Relabel contiguously in order of first appearance along the route.
+        _, first = np.unique(raw, return_index=True)
+        order = raw[np.sort(first)]
+        remap = np.empty(raw.max() + 1, dtype=np.int64)
+        remap[order] = np.arange(len(order))
+        return remap[raw]

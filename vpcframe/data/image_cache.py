@@ -1,0 +1,274 @@
+"""Decode-once image cache: a list of image files → one read-only ``(K, S, S, 3)`` uint8 memmap.
+
+The cache file is ``<cache_dir>/images/<label>-<key[:20]>.npy`` with a JSON sidecar
+(``.json``) that records which sources decoded and which did not. The key is the SHA-256 of
+
+* every source file's absolute path, size and modification time (ns), in order, and
+* the :class:`~vpcframe.data.image_io.ImageTransform` (size, rotation, resampling filter),
+
+so editing, adding, removing or reordering a file, or asking for another size, builds a new
+cache; anything else reuses it without decoding a single image.
+
+Writing is atomic and safe across processes: the array is built in a temporary file next to the
+target, under a file lock (``<name>.lock``, via ``filelock``) so that parallel jobs (a Hydra
+sweep) build it once, then renamed into place; the sidecar is renamed last and acts as the
+commit marker. Readers open the array with ``mmap_mode="r"``.
+
+Undecodable sources follow ``on_bad_image``: ``"skip"`` leaves them out (logged with a warning
+and listed in :attr:`CachedImages.bad`), ``"error"`` raises
+:class:`~vpcframe.data.errors.BadImageError` naming the first one (also when the cache built
+earlier under ``"skip"`` recorded it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import re
+import uuid
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from filelock import FileLock
+from tqdm.auto import tqdm
+
+from vpcframe.data import image_io
+from vpcframe.data.errors import BadImageError, MissingDataError
+from vpcframe.data.params import BAD_IMAGE_POLICIES
+
+log = logging.getLogger(__name__)
+
+#: Bumped when the on-disk format or the decoding changes meaning.
+CACHE_FORMAT = 1
+_CHUNK_ROWS = 256
+
+
+@dataclass(frozen=True)
+class CachedImages:
+    """The result of :func:`load_or_build`.
+
+    Attributes:
+        images: ``(K, S, S, 3)`` uint8, upright, read-only memory map (in-memory when ``K == 0``).
+        kept: ``(K,)`` int64 indices into the ``sources`` passed in, increasing: row ``k`` of
+            ``images`` is ``sources[kept[k]]``.
+        bad: paths of the sources that could not be decoded (skipped), in source order.
+        key: hex SHA-256 cache key (sources + transform); use it in fingerprints.
+        path: the ``.npy`` file (``None`` when nothing was cached because no image decoded).
+        n_decoded: number of image decodes this call performed (0 when served from the cache).
+    """
+
+    images: np.ndarray
+    kept: np.ndarray
+    bad: tuple[str, ...]
+    key: str
+    path: Path | None
+    n_decoded: int
+
+
+def source_signature(sources: Sequence[Path]) -> list[tuple[str, int, int]]:
+    """``(absolute path, size in bytes, mtime in ns)`` of each source, in order.
+
+    Raises:
+        MissingDataError: a source does not exist (the message names it).
+    """
+    out = []
+    for src in sources:
+        p = Path(src).absolute()
+        try:
+            st = p.stat()
+        except FileNotFoundError:
+            raise MissingDataError(f"image file not found: {p}") from None
+        out.append((str(p), int(st.st_size), int(st.st_mtime_ns)))
+    return out
+
+
+def cache_key(sources: Sequence[Path], transform: image_io.ImageTransform) -> str:
+    """The hex SHA-256 key of decoding ``sources`` with ``transform`` (stats every file)."""
+    payload = {
+        "format": CACHE_FORMAT,
+        "transform": transform.cache_key(),
+        "sources": source_signature(sources),
+    }
+    blob = json.dumps(payload, separators=(",", ":")).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
+def _safe_label(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", label).strip("._") or "images"
+
+
+def load_or_build(
+    sources: Sequence[Path],
+    transform: image_io.ImageTransform,
+    cache_dir: Path,
+    *,
+    label: str = "images",
+    on_bad_image: str = "skip",
+    num_workers: int | None = None,
+    progress: bool = True,
+) -> CachedImages:
+    """Serve ``sources`` decoded with ``transform`` from the cache, building it if needed.
+
+    Args:
+        sources: image files, in the order the rows should have.
+        transform: rotation and resize applied after decoding.
+        cache_dir: the run's cache folder (the cache goes to ``cache_dir/images``).
+        label: human-readable prefix of the cache file name (e.g. ``"nclt-2012-03-31-cam5"``).
+        on_bad_image: ``"skip"`` or ``"error"`` (see the module docstring).
+        num_workers: decoding threads (``None``: up to 4, bounded by the CPU count).
+        progress: show a tqdm bar while decoding.
+
+    Raises:
+        ValueError: bad ``on_bad_image`` or ``num_workers``.
+        MissingDataError: a source file does not exist.
+        BadImageError: a source cannot be decoded and ``on_bad_image == "error"``.
+    """
+    if on_bad_image not in BAD_IMAGE_POLICIES:
+        raise ValueError(f"on_bad_image must be 'skip' or 'error', got {on_bad_image!r}")
+    if num_workers is not None and (not isinstance(num_workers, int) or num_workers < 1):
+        raise ValueError(f"num_workers must be an integer >= 1 or None, got {num_workers!r}")
+    sources = [Path(s) for s in sources]
+    key = cache_key(sources, transform)
+    folder = Path(cache_dir) / "images"
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{_safe_label(label)}-s{transform.image_size}-{key[:20]}"
+    npy, meta_path = folder / f"{stem}.npy", folder / f"{stem}.json"
+
+    cached = _open_cached(npy, meta_path, key, transform, on_bad_image)
+    if cached is not None:
+        return cached
+    with FileLock(str(folder / f"{stem}.lock")):
+        cached = _open_cached(npy, meta_path, key, transform, on_bad_image)
+        if cached is not None:
+            return cached
+        return _build(sources, transform, npy, meta_path, key, label, on_bad_image,
+                      num_workers, progress)
+
+
+def _open_cached(
+    npy: Path, meta_path: Path, key: str, transform: image_io.ImageTransform, on_bad_image: str
+) -> CachedImages | None:
+    """The committed cache at ``npy``, or ``None`` if absent or unusable (then rebuilt)."""
+    if not meta_path.exists() or not npy.exists():
+        return None
+    try:
+        meta = json.loads(meta_path.read_text())
+        images = np.load(npy, mmap_mode="r")
+        kept = np.asarray(meta["kept"], dtype=np.int64)
+        size = transform.image_size
+        expected = (len(kept), size, size, 3)
+        if meta.get("key") != key or images.dtype != np.uint8 or images.shape != expected:
+            raise ValueError(f"shape {images.shape} {images.dtype} does not match its sidecar")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        log.warning("ignoring unusable image cache %s (%s); rebuilding it", npy, exc)
+        return None
+    bad = tuple(meta.get("bad", []))
+    if bad and on_bad_image == "error":
+        reason = (meta.get("bad_reasons") or ["undecodable"])[0]
+        raise BadImageError(Path(bad[0]), f"{reason} (recorded by the image cache)")
+    return CachedImages(images, kept, bad, key, npy, n_decoded=0)
+
+
+def _decode(item: tuple[Path, image_io.ImageTransform]) -> np.ndarray | BadImageError:
+    path, transform = item
+    try:
+        return image_io.load_transformed(path, transform)
+    except BadImageError as exc:
+        return exc
+
+
+def _decoded_in_order(
+    sources: Sequence[Path], transform: image_io.ImageTransform, workers: int
+) -> Iterator[np.ndarray | BadImageError]:
+    """Decode ``sources`` on ``workers`` threads, yielding results in source order.
+
+    At most a bounded window of images is in flight, so memory stays small for long lists.
+    """
+    window = max(8, 8 * workers)
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for start in range(0, len(sources), window):
+            chunk = [(p, transform) for p in sources[start:start + window]]
+            yield from pool.map(_decode, chunk)
+
+
+def _tmp_name(target: Path) -> Path:
+    tag = f"{os.getpid()}.{uuid.uuid4().hex[:8]}"
+    return target.with_name(f".{target.stem}.{tag}.tmp{target.suffix}")
+
+
+def _build(
+    sources: Sequence[Path],
+    transform: image_io.ImageTransform,
+    npy: Path,
+    meta_path: Path,
+    key: str,
+    label: str,
+    on_bad_image: str,
+    num_workers: int | None,
+    progress: bool,
+) -> CachedImages:
+    n, size = len(sources), transform.image_size
+    workers = num_workers or max(1, min(4, os.cpu_count() or 1))
+    tmp_paths: list[Path] = []
+    kept: list[int] = []
+    bad: list[str] = []
+    reasons: list[str] = []
+    try:
+        tmp = _tmp_name(npy)
+        tmp_paths.append(tmp)
+        shape = (max(n, 1), size, size, 3)
+        rows = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
+        bar = tqdm(total=n, desc=f"decoding {label}", unit="img", disable=not progress)
+        with bar:
+            for i, result in enumerate(_decoded_in_order(sources, transform, workers)):
+                bar.update(1)
+                if isinstance(result, BadImageError):
+                    if on_bad_image == "error":
+                        raise result
+                    log.warning("skipping undecodable image %s: %s", result.path, result.reason)
+                    bad.append(str(Path(sources[i]).absolute()))
+                    reasons.append(result.reason)
+                    continue
+                rows[len(kept)] = result
+                kept.append(i)
+        rows.flush()
+        del rows
+        if not kept:  # nothing to cache; the caller reports the empty session
+            empty = np.zeros((0, size, size, 3), dtype=np.uint8)
+            return CachedImages(empty, np.zeros(0, np.int64), tuple(bad), key, None, n_decoded=n)
+        if len(kept) < n:
+            tmp = _compact(tmp, len(kept), npy, tmp_paths)
+        os.replace(tmp, npy)
+        meta = {"format": CACHE_FORMAT, "key": key, "label": label, "n_sources": n,
+                "transform": transform.cache_key(), "kept": kept, "bad": bad,
+                "bad_reasons": reasons}
+        tmp_meta = _tmp_name(meta_path)
+        tmp_paths.append(tmp_meta)
+        tmp_meta.write_text(json.dumps(meta))
+        os.replace(tmp_meta, meta_path)
+    finally:
+        for p in tmp_paths:
+            p.unlink(missing_ok=True)
+    images = np.load(npy, mmap_mode="r")
+    return CachedImages(images, np.asarray(kept, np.int64), tuple(bad), key, npy, n_decoded=n)
+
+
+def _compact(tmp: Path, n_rows: int, target: Path, tmp_paths: list[Path]) -> Path:
+    """Copy the first ``n_rows`` rows of the memmap at ``tmp`` into a new, exact-size
+    temporary file next to ``target``; returns its path."""
+    src = np.load(tmp, mmap_mode="r")
+    out_path = _tmp_name(target)
+    tmp_paths.append(out_path)
+    shape = (n_rows,) + src.shape[1:]
+    out = np.lib.format.open_memmap(out_path, mode="w+", dtype=np.uint8, shape=shape)
+    for start in range(0, n_rows, _CHUNK_ROWS):
+        stop = min(n_rows, start + _CHUNK_ROWS)
+        out[start:stop] = src[start:stop]
+    out.flush()
+    del out, src
+    return out_path

@@ -1,0 +1,110 @@
+"""AlexNet (torchvision), the paper's network: fc6 descriptors, fine-tuned up to fc7.
+
+Parameter names are torchvision's, so a torchvision state dict loads as is and
+``model.frozen`` prefixes read as AlexNet layers:
+
+=================  ==========================================
+prefix             layer
+=================  ==========================================
+``features.0.``    conv1 (11×11, 64)
+``features.3.``    conv2 (5×5, 192)
+``features.6.``    conv3 (3×3, 384)
+``features.8.``    conv4 (3×3, 256)
+``features.10.``   conv5 (3×3, 256)
+``classifier.1.``  fc6 (9216 → 4096)
+``classifier.4.``  fc7 (4096 → 4096)
+``classifier.6.``  fc8, the ImageNet head (not in the backbone)
+=================  ==========================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import torch
+from torch import nn
+
+from vpcframe.extractors.base import check_bool
+from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionExtractor
+
+FC6_DIM = 4096
+FC7_DIM = 4096
+
+
+@dataclass
+class AlexNetConfig(TorchvisionConfig):
+    """AlexNet options (plus those of :class:`TorchvisionConfig`).
+
+    Attributes:
+        fc6_relu: descriptor after fc6's ReLU (true, as in the paper) or the raw fc6 output.
+    """
+
+    MIN_IMAGE_SIZE: ClassVar[int] = 64
+
+    image_size: int = 224
+    fc6_relu: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_bool("fc6_relu", self.fc6_relu)
+
+
+class AlexNetTrunk(nn.Module):
+    """AlexNet's ``features`` → ``avgpool`` → flatten → ``classifier`` (a prefix of it).
+
+    ``classifier`` holds torchvision's first layers of AlexNet's classifier, with their
+    original indices (``classifier.1`` is fc6, ``classifier.4`` is fc7).
+    Input: ``(B, 3, H, W)`` normalised images; output ``(B, 4096)``.
+    """
+
+    def __init__(self, features: nn.Module, avgpool: nn.Module, classifier: nn.Sequential) -> None:
+        super().__init__()
+        self.features = features
+        self.avgpool = avgpool
+        self.classifier = classifier
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.avgpool(self.features(x))
+        return self.classifier(torch.flatten(x, 1))
+
+
+class AlexNetExtractor(TorchvisionExtractor):
+    """``alexnet``: descriptor = fc6 (4096-d, after ReLU unless ``fc6_relu=false``); backbone =
+    conv1..fc7 with ReLU and dropout (F = 4096), as the paper fine-tunes it with a new head."""
+
+    config_class: ClassVar[type[AlexNetConfig]] = AlexNetConfig
+    imagenet_weights_name: ClassVar[str] = "AlexNet_Weights.IMAGENET1K_V1"
+    head_prefixes: ClassVar[tuple[str, ...]] = ("classifier.6.",)
+
+    config: AlexNetConfig
+
+    @property
+    def descriptor_dim(self) -> int:
+        return FC6_DIM
+
+    def descriptor_options(self) -> dict[str, Any]:
+        return {"layer": "fc6", "relu": self.config.fc6_relu}
+
+    def layer_groups(self) -> list[str]:
+        return ["features.0.", "features.3.", "features.6.", "features.8.", "features.10.",
+                "classifier.1.", "classifier.4."]
+
+    def _architecture(self) -> nn.Module:
+        from torchvision.models import alexnet
+
+        return alexnet(weights=None)
+
+    def build_descriptor_model(self) -> nn.Module:
+        """``(B, 3, S, S)`` → ``(B, 4096)`` fc6 activations, eval mode (dropout off)."""
+        full = self.build_full_model()
+        # classifier[0] is dropout (identity in eval), [1] fc6, [2] its ReLU.
+        end = 3 if self.config.fc6_relu else 2
+        model = AlexNetTrunk(full.features, full.avgpool, full.classifier[:end])
+        return model.eval()
+
+    def build_backbone(self) -> tuple[nn.Module, int]:
+        """A fresh ``(AlexNetTrunk, 4096)``: conv1..fc7 + ReLU (with torchvision's dropouts
+        before fc6 and fc7), in training mode."""
+        full = self.build_full_model()
+        return AlexNetTrunk(full.features, full.avgpool, full.classifier[:6]), FC7_DIM

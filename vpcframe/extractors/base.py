@@ -1,0 +1,198 @@
+"""What the built-in extractors share: config validation, preprocessing, seeded construction,
+weights bookkeeping and the fingerprint that keys the feature cache.
+
+Subclasses provide the architecture-specific parts: :meth:`BaseExtractor.descriptor_options`,
+:meth:`BaseExtractor.weights_identity`, :meth:`BaseExtractor.layer_groups` and the two builders
+of the :class:`~vpcframe.plugins.contracts.Extractor` contract.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import torch
+
+from vpcframe.extractors.preprocess import IMAGENET_MEAN, IMAGENET_STD, RESIZE_MODE, normalize_images
+from vpcframe.plugins.contracts import Extractor, ExtractorConfig
+
+#: Bumped whenever the code that computes descriptors changes their values; part of the
+#: fingerprint, so old cache entries are not reused.
+DESCRIPTOR_CODE_VERSION = 1
+
+MAX_IMAGE_SIZE = 1024
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def check_int(key: str, value: Any, low: int, high: int | None = None) -> None:
+    """Raise ValueError naming ``extractor.<key>`` unless ``value`` is an int in [low, high]."""
+    if not _is_int(value) or value < low or (high is not None and value > high):
+        bound = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ValueError(f"extractor.{key} must be an integer {bound}, got {value!r}")
+
+
+def check_float(key: str, value: Any, low: float, high: float, *, high_open: bool = False) -> None:
+    """Raise ValueError naming ``extractor.<key>`` unless ``low <= value <= high`` (``< high``
+    when ``high_open``)."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    ok = ok and low <= value and (value < high if high_open else value <= high)
+    if not ok:
+        interval = f"[{low}, {high})" if high_open else f"[{low}, {high}]"
+        raise ValueError(f"extractor.{key} must be a number in {interval}, got {value!r}")
+
+
+def check_bool(key: str, value: Any) -> None:
+    """Raise ValueError naming ``extractor.<key>`` unless ``value`` is a bool."""
+    if not isinstance(value, bool):
+        raise ValueError(f"extractor.{key} must be true or false, got {value!r}")
+
+
+def check_choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
+    """Raise ValueError naming ``extractor.<key>`` unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        options = ", ".join(repr(c) for c in choices)
+        raise ValueError(f"extractor.{key} must be one of {options}, got {value!r}")
+
+
+def check_weights_fields(config: ExtractorConfig, choices: tuple[str, ...]) -> None:
+    """Validate ``weights`` against ``choices`` and ``weights_path`` against ``weights``.
+
+    ``weights_path`` is required with ``weights=path`` and refused otherwise (a path given with
+    ``imagenet`` would otherwise be silently ignored). Whether the file exists is checked when
+    the extractor is constructed.
+    """
+    check_choice("weights", config.weights, choices)
+    path = config.weights_path
+    if config.weights == "path":
+        if not isinstance(path, str) or not path.strip():
+            raise ValueError(
+                "extractor.weights_path must name a state-dict file when extractor.weights=path, "
+                f"got {path!r}"
+            )
+    elif path not in (None, ""):
+        raise ValueError(
+            f"extractor.weights_path is only used with extractor.weights=path, but "
+            f"extractor.weights={config.weights!r}; set extractor.weights=path or drop the path"
+        )
+
+
+@dataclass
+class NetworkExtractorConfig(ExtractorConfig):
+    """Config of a CNN extractor.
+
+    Attributes:
+        weights: ``imagenet`` | ``path`` | ``none``.
+        weights_path: state-dict file, required with ``weights=path`` (and only then).
+        image_size: side in pixels of the network input (images are resized to it if needed).
+        init_seed: seed of the random initialisation used with ``weights=none`` (and for any
+            layer a checkpoint does not cover), so that descriptors are reproducible.
+    """
+
+    #: Smallest image side the architecture accepts.
+    MIN_IMAGE_SIZE: ClassVar[int] = 32
+    #: Accepted values of ``weights``.
+    WEIGHTS: ClassVar[tuple[str, ...]] = ("imagenet", "path", "none")
+
+    init_seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_weights_fields(self, self.WEIGHTS)
+        check_int("image_size", self.image_size, self.MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
+        check_int("init_seed", self.init_seed, 0)
+
+
+@contextlib.contextmanager
+def seeded_init(seed: int) -> Iterator[None]:
+    """Run the body with torch's CPU RNG seeded to ``seed``, restoring the caller's RNG state
+    afterwards (building a model never perturbs the experiment's random stream)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        yield
+
+
+class BaseExtractor(Extractor):
+    """Common implementation of the :class:`Extractor` contract.
+
+    Preprocessing is :func:`~vpcframe.extractors.preprocess.normalize_images` with
+    :attr:`mean`/:attr:`std` at :attr:`input_size`. Subclasses give the weights identity and the
+    descriptor options; :meth:`fingerprint` combines them with the preprocessing.
+    """
+
+    mean: ClassVar[tuple[float, float, float]] = IMAGENET_MEAN
+    std: ClassVar[tuple[float, float, float]] = IMAGENET_STD
+
+    def __init__(self, config: ExtractorConfig) -> None:
+        if not isinstance(config, self.config_class):
+            raise TypeError(
+                f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}"
+            )
+        super().__init__(config)
+        if config.weights == "path":
+            path = Path(str(config.weights_path)).expanduser()
+            if not path.is_file():
+                raise FileNotFoundError(
+                    f"extractor.weights_path: no weights file at {str(path)!r} "
+                    "(extractor.weights=path needs a state dict saved with torch.save)"
+                )
+
+    # -- identity -----------------------------------------------------------------------------
+    @property
+    def plugin_name(self) -> str:
+        """The entry-point name (``config.name``), or the class name when constructed by hand."""
+        return self.config.name or type(self).__name__
+
+    def descriptor_options(self) -> dict[str, Any]:
+        """JSON-able options that change the descriptor values (e.g. ``fc6_relu``)."""
+        return {}
+
+    def weights_identity(self) -> dict[str, Any]:
+        """JSON-able identity of the weights the descriptor model uses."""
+        raise NotImplementedError
+
+    def fingerprint(self) -> dict[str, Any]:
+        """Identity of weights, preprocessing and descriptor options (the feature-cache key)."""
+        return {
+            "extractor": self.plugin_name,
+            "class": f"{type(self).__module__}.{type(self).__qualname__}",
+            "code_version": DESCRIPTOR_CODE_VERSION,
+            "descriptor_dim": self.descriptor_dim,
+            "weights": self.weights_identity(),
+            "preprocess": {
+                "size": self.input_size,
+                "mean": list(self.mean),
+                "std": list(self.std),
+                "resize": RESIZE_MODE,
+            },
+            "descriptor": self.descriptor_options(),
+        }
+
+    # -- tensors ------------------------------------------------------------------------------
+    def preprocess(self, images: Any) -> torch.Tensor:
+        """``(B, H, W, 3)`` uint8 tensor → ``(B, 3, S, S)`` float32, ``S = input_size``,
+        resized if ``H`` or ``W`` differ from ``S``, normalised with :attr:`mean`/:attr:`std`."""
+        return normalize_images(images, self.input_size, self.mean, self.std)
+
+    def layer_groups(self) -> list[str]:
+        """Parameter-name prefixes of the backbone from input to output, each ending with a dot.
+
+        Freezing the parameters that start with the first ``n`` prefixes freezes the ``n``
+        lowest stages (``model.frozen`` takes such prefixes).
+        """
+        return []
+
+    def ensure_weights(self) -> None:
+        """Resolve the weights now (read, or download when allowed), so that a missing file
+        fails before any long work. Raises the errors of :mod:`vpcframe.extractors.weights`."""
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Loaded state dicts are a cache: do not ship them to spawned processes.
+        state = dict(self.__dict__)
+        if "_state_memo" in state:
+            state["_state_memo"] = None
+        return state

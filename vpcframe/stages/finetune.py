@@ -1,0 +1,88 @@
+"""Stage 5: fine-tune the extractor's backbone with a new K-way head (Lightning fit)."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytorch_lightning as pl
+import torch
+from pytorch_lightning.callbacks import ModelCheckpoint
+
+from vpcframe.config.schema import DataConfig, ModelConfig, TrainerConfig
+from vpcframe.plugins.contracts import Extractor
+from vpcframe.training.data import PlaceDataModule
+from vpcframe.training.module import PlaceClassifier
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class FitResult:
+    model: PlaceClassifier
+    #: Path of the checkpoint whose weights ``model`` holds (best on val/loss, else last).
+    checkpoint: Path | None
+
+
+def build_classifier(extractor: Extractor, n_classes: int, model_cfg: ModelConfig,
+                     augment: bool) -> PlaceClassifier:
+    backbone, feature_dim = extractor.build_backbone()
+    return PlaceClassifier(backbone, feature_dim, n_classes, extractor.preprocess, model_cfg,
+                           augment=augment)
+
+
+def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
+                  has_val: bool) -> tuple[pl.Trainer, ModelCheckpoint]:
+    checkpoint = ModelCheckpoint(
+        dirpath=str(job_dir / "checkpoints"),
+        filename="best",
+        monitor="val/loss" if has_val else None,
+        mode="min",
+        save_last=True,
+        save_top_k=1,
+    )
+    trainer = pl.Trainer(
+        accelerator=trainer_cfg.accelerator,
+        devices=trainer_cfg.devices,
+        strategy=trainer_cfg.strategy,
+        precision=trainer_cfg.precision,
+        max_epochs=trainer_cfg.max_epochs,
+        limit_train_batches=trainer_cfg.limit_train_batches,
+        log_every_n_steps=trainer_cfg.log_every_n_steps,
+        gradient_clip_val=trainer_cfg.gradient_clip_val,
+        deterministic=trainer_cfg.deterministic,
+        enable_progress_bar=trainer_cfg.enable_progress_bar,
+        num_sanity_val_steps=0,
+        limit_val_batches=1.0 if has_val else 0,
+        logger=logger if logger is not None else False,
+        callbacks=[checkpoint],
+        default_root_dir=str(job_dir),
+        enable_model_summary=False,
+    )
+    return trainer, checkpoint
+
+
+def fine_tune(model: PlaceClassifier, datamodule: PlaceDataModule, trainer_cfg: TrainerConfig,
+              job_dir: Path, logger: Any | None = None) -> FitResult:
+    """Fit ``model``; afterwards it holds the best checkpoint's weights (by ``val/loss``)."""
+    has_val = len(datamodule.val_set) > 0
+    trainer, checkpoint = build_trainer(trainer_cfg, job_dir, logger, has_val)
+    trainer.fit(model, datamodule=datamodule)
+    best = checkpoint.best_model_path or checkpoint.last_model_path
+    path = Path(best) if best else None
+    if path is not None and path.exists():
+        state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
+        model.load_state_dict(state)
+        log.info("loaded weights of %s", path)
+    return FitResult(model=model, checkpoint=path)
+
+
+def make_datamodule(train_images, train_labels, test_images, test_labels, data_cfg: DataConfig,
+                    seed: int) -> PlaceDataModule:
+    return PlaceDataModule(
+        train_images, train_labels, test_images, test_labels,
+        batch_size=data_cfg.batch_size, eval_batch_size=data_cfg.eval_batch_size,
+        num_workers=data_cfg.num_workers, val_fraction=data_cfg.val_fraction, seed=seed,
+    )

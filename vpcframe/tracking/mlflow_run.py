@@ -1,0 +1,123 @@
+"""One MLflow run per Hydra job: created up front (so DDP ranks and the Lightning logger share
+it), always ended, FAILED when the job raises."""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from mlflow.entities import Metric, Param, RunTag
+from mlflow.tracking import MlflowClient
+
+from vpcframe import __version__
+from vpcframe.tracking import names
+
+log = logging.getLogger(__name__)
+
+#: Set by the sweep callback for the jobs of a multirun (inherited by launcher processes).
+SWEEP_PARENT_ENV = "VPCFRAME_MLFLOW_PARENT_RUN_ID"
+
+#: MLflow's per-request limits for log_batch.
+_MAX_PARAMS_PER_BATCH = 100
+_MAX_METRICS_PER_BATCH = 1000
+
+
+def ensure_experiment(client: MlflowClient, name: str) -> str:
+    """The id of experiment ``name``, created if missing, tagged to open on the runs table."""
+    experiment = client.get_experiment_by_name(name)
+    if experiment is None:
+        experiment_id = client.create_experiment(name)
+    else:
+        experiment_id = experiment.experiment_id
+        if experiment.lifecycle_stage == "deleted":
+            raise RuntimeError(
+                f"MLflow experiment {name!r} is deleted; restore it or choose another "
+                f"tracking.experiment"
+            )
+    client.set_experiment_tag(experiment_id, names.EXPERIMENT_KIND_TAG, names.EXPERIMENT_KIND)
+    return experiment_id
+
+
+def source_git_commit() -> str | None:
+    """The git commit of the vpcframe source tree, when it is a git checkout."""
+    source_dir = Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(source_dir), "rev-parse", "HEAD"],
+            capture_output=True, text=True, timeout=5, check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+@dataclass
+class JobRun:
+    """Handle of a job's MLflow run."""
+
+    client: MlflowClient
+    run_id: str
+    experiment_id: str
+    tracking_uri: str
+
+    def log_params(self, params: Mapping[str, str]) -> None:
+        items = [Param(k, v) for k, v in params.items()]
+        for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
+            self.client.log_batch(self.run_id, params=items[start : start + _MAX_PARAMS_PER_BATCH])
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
+        import time
+
+        now = int(time.time() * 1000)
+        items = [Metric(k, float(v), now, step) for k, v in metrics.items()]
+        for start in range(0, len(items), _MAX_METRICS_PER_BATCH):
+            self.client.log_batch(self.run_id, metrics=items[start : start + _MAX_METRICS_PER_BATCH])
+
+    def set_tags(self, tags: Mapping[str, str]) -> None:
+        self.client.log_batch(self.run_id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
+
+    def log_artifact(self, path: Path, artifact_path: str | None = None) -> None:
+        self.client.log_artifact(self.run_id, str(path), artifact_path)
+
+    def log_text(self, text: str, artifact_file: str) -> None:
+        self.client.log_text(self.run_id, text, artifact_file)
+
+    def log_artifacts(self, paths: Iterable[Path], artifact_path: str | None = None) -> None:
+        for path in paths:
+            self.log_artifact(path, artifact_path)
+
+    def end(self, status: str) -> None:
+        """Terminate the run with ``FINISHED``, ``FAILED`` or ``KILLED``."""
+        self.client.set_terminated(self.run_id, status)
+
+
+def start_job_run(
+    tracking_uri: str,
+    experiment: str,
+    run_name: str,
+    tags: Mapping[str, Any] | None = None,
+    parent_run_id: str | None = None,
+) -> JobRun:
+    """Create the job's run (status RUNNING) and tag it with version, commit and parent."""
+    client = MlflowClient(tracking_uri=tracking_uri)
+    experiment_id = ensure_experiment(client, experiment)
+    all_tags = {names.VERSION_TAG: __version__}
+    commit = source_git_commit()
+    if commit:
+        all_tags[names.GIT_COMMIT_TAG] = commit
+    if parent_run_id:
+        all_tags[names.PARENT_RUN_TAG] = parent_run_id
+    all_tags.update({k: str(v) for k, v in (tags or {}).items()})
+    run = client.create_run(experiment_id, run_name=run_name, tags=all_tags)
+    log.info("MLflow run %s (%s) in experiment %r at %s", run.info.run_id, run_name, experiment,
+             tracking_uri)
+    return JobRun(client, run.info.run_id, experiment_id, tracking_uri)
+
+
+def parent_run_id_from_env() -> str | None:
+    """The sweep's parent run id, when this job runs inside a vpcframe multirun."""
+    return os.environ.get(SWEEP_PARENT_ENV) or None

@@ -1,0 +1,103 @@
+"""Lightning data plumbing over in-memory (or memory-mapped) uint8 image arrays."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytorch_lightning as pl
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+
+class LabelledImages(Dataset):
+    """Items ``(image, label, index)``: image ``(H, W, 3)`` uint8 tensor, label int64 (−1 for
+    an invalid test image), index the position in the source array."""
+
+    def __init__(self, images: np.ndarray, labels: np.ndarray, indices: np.ndarray | None = None):
+        if len(images) != len(labels):
+            raise ValueError(f"{len(images)} images but {len(labels)} labels")
+        self.images = images
+        self.labels = np.asarray(labels, dtype=np.int64)
+        self.indices = np.arange(len(images)) if indices is None else np.asarray(indices)
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, i: int):
+        j = int(self.indices[i])
+        image = torch.from_numpy(np.array(self.images[j], dtype=np.uint8, copy=True))
+        return image, torch.tensor(self.labels[j]), torch.tensor(j)
+
+
+@dataclass(frozen=True)
+class TrainValSplit:
+    """Indices into the training session: ``train`` for fitting, ``val`` for curves."""
+
+    train: np.ndarray
+    val: np.ndarray
+
+
+def split_train_val(labels: np.ndarray, val_fraction: float, seed: int) -> TrainValSplit:
+    """Seeded random split holding out ``val_fraction`` of the images (at least one per split
+    when ``val_fraction > 0`` and there are two or more images)."""
+    if not 0.0 <= val_fraction < 1.0:
+        raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
+    n = len(labels)
+    order = np.random.default_rng(seed).permutation(n)
+    n_val = int(round(val_fraction * n))
+    if val_fraction > 0 and n >= 2:
+        n_val = min(max(n_val, 1), n - 1)
+    return TrainValSplit(train=np.sort(order[n_val:]), val=np.sort(order[:n_val]))
+
+
+class PlaceDataModule(pl.LightningDataModule):
+    """Training images with their place labels, a held-out validation share, and the test
+    session's images with ground-truth labels (−1 = invalid)."""
+
+    def __init__(
+        self,
+        train_images: np.ndarray,
+        train_labels: np.ndarray,
+        test_images: np.ndarray,
+        test_labels: np.ndarray,
+        *,
+        batch_size: int = 32,
+        eval_batch_size: int = 128,
+        num_workers: int = 0,
+        val_fraction: float = 0.1,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        if batch_size < 1 or eval_batch_size < 1:
+            raise ValueError("data.batch_size and data.eval_batch_size must be >= 1")
+        if num_workers < 0:
+            raise ValueError(f"data.num_workers must be >= 0, got {num_workers}")
+        self.split = split_train_val(train_labels, val_fraction, seed)
+        self.train_set = LabelledImages(train_images, train_labels, self.split.train)
+        self.val_set = LabelledImages(train_images, train_labels, self.split.val)
+        self.test_set = LabelledImages(test_images, test_labels)
+        self.batch_size, self.eval_batch_size = batch_size, eval_batch_size
+        self.num_workers, self.seed = num_workers, seed
+
+    def _loader(self, dataset: Dataset, batch_size: int, shuffle: bool) -> DataLoader:
+        generator = torch.Generator().manual_seed(self.seed) if shuffle else None
+        return DataLoader(
+            dataset,
+            batch_size=batch_size,
+            shuffle=shuffle,
+            num_workers=self.num_workers,
+            persistent_workers=self.num_workers > 0,
+            generator=generator,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader(self.train_set, self.batch_size, shuffle=True)
+
+    def val_dataloader(self) -> DataLoader | list:
+        if len(self.val_set) == 0:
+            return []
+        return self._loader(self.val_set, self.eval_batch_size, shuffle=False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader(self.test_set, self.eval_batch_size, shuffle=False)

@@ -1,0 +1,22 @@
+"""An MLFlowLogger that writes into a run created (and ended) by vpcframe itself."""
+
+from __future__ import annotations
+
+from pytorch_lightning.loggers import MLFlowLogger
+from pytorch_lightning.utilities import rank_zero_only
+
+
+class SharedRunMLFlowLogger(MLFlowLogger):
+    """Logs Lightning's ``train/``/``val/`` curves into an existing run.
+
+    The run is created in the launching process before training (so spawned DDP ranks log into
+    the same run, see NOTES.md) and terminated by vpcframe after evaluation; Lightning's own
+    ``finalize`` must therefore not mark it FINISHED half-way.
+    """
+
+    def __init__(self, tracking_uri: str, run_id: str) -> None:
+        super().__init__(tracking_uri=tracking_uri, run_id=run_id, log_model=False)
+
+    @rank_zero_only
+    def finalize(self, status: str = "success") -> None:  # noqa: D102 - see class docstring
+        return None

@@ -1,0 +1,149 @@
+"""The place classifier: a pretrained backbone plus a new K-way linear head."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pytorch_lightning as pl
+import torch
+from torch import nn
+
+from vpcframe.config.schema import ModelConfig
+from vpcframe.training.augment import augment_batch
+
+OPTIMIZERS = ("adamw", "adam", "sgd")
+SCHEDULERS = ("cosine", "step", "none")
+
+
+def validate_model_config(cfg: ModelConfig) -> None:
+    """Raise ValueError naming the ``model.*`` key that is out of range."""
+    if cfg.optimizer not in OPTIMIZERS:
+        raise ValueError(f"model.optimizer must be one of {', '.join(OPTIMIZERS)}, got {cfg.optimizer!r}")
+    if cfg.scheduler not in SCHEDULERS:
+        raise ValueError(f"model.scheduler must be one of {', '.join(SCHEDULERS)}, got {cfg.scheduler!r}")
+    if not cfg.lr > 0:
+        raise ValueError(f"model.lr must be > 0, got {cfg.lr}")
+    if cfg.backbone_lr_scale < 0:
+        raise ValueError(f"model.backbone_lr_scale must be >= 0, got {cfg.backbone_lr_scale}")
+    if cfg.weight_decay < 0:
+        raise ValueError(f"model.weight_decay must be >= 0, got {cfg.weight_decay}")
+    if not 0.0 <= cfg.label_smoothing < 1.0:
+        raise ValueError(f"model.label_smoothing must be in [0, 1), got {cfg.label_smoothing}")
+    if cfg.step_size_epochs < 1:
+        raise ValueError(f"model.step_size_epochs must be >= 1, got {cfg.step_size_epochs}")
+
+
+def freeze_parameters(backbone: nn.Module, prefixes: list[str], freeze_all: bool) -> int:
+    """Set ``requires_grad=False`` on backbone parameters whose name starts with a prefix (all
+    of them when ``freeze_all``); return how many tensors were frozen. A prefix that matches no
+    parameter is an error listing the backbone's top-level module names."""
+    names = [name for name, _ in backbone.named_parameters()]
+    for prefix in prefixes:
+        if not any(name.startswith(prefix) for name in names):
+            top = sorted({name.split(".")[0] for name in names})
+            raise ValueError(
+                f"model.frozen prefix {prefix!r} matches no backbone parameter; "
+                f"top-level names are: {', '.join(top)}"
+            )
+    frozen = 0
+    for name, param in backbone.named_parameters():
+        if freeze_all or any(name.startswith(p) for p in prefixes):
+            param.requires_grad_(False)
+            frozen += 1
+    return frozen
+
+
+class PlaceClassifier(pl.LightningModule):
+    """Classifies ``(B, H, W, 3)`` uint8 images into ``n_classes`` places.
+
+    ``preprocess`` is the extractor's (uint8 → normalised float ``(B, 3, H, W)``); ``backbone``
+    maps that to ``(B, feature_dim)``. Logged: ``train/loss``, ``train/acc``, ``val/loss``,
+    ``val/acc``. During ``test`` the logits of every test image are collected in index order
+    (:attr:`test_logits`); scoring is left to the metric plugins.
+    """
+
+    def __init__(
+        self,
+        backbone: nn.Module,
+        feature_dim: int,
+        n_classes: int,
+        preprocess: Callable[[torch.Tensor], torch.Tensor],
+        model_cfg: ModelConfig,
+        augment: bool = True,
+    ) -> None:
+        super().__init__()
+        validate_model_config(model_cfg)
+        if n_classes < 1:
+            raise ValueError(f"the partition must have at least one class, got {n_classes}")
+        self.backbone = backbone
+        self.head = nn.Linear(feature_dim, n_classes)
+        self.preprocess = preprocess
+        self.cfg = model_cfg
+        self.augment = augment
+        self.n_classes = n_classes
+        freeze_parameters(backbone, list(model_cfg.frozen), model_cfg.freeze_backbone)
+        self.criterion = nn.CrossEntropyLoss(label_smoothing=model_cfg.label_smoothing)
+        self._test_chunks: list[tuple[torch.Tensor, torch.Tensor]] = []
+        self.test_logits: np.ndarray | None = None
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        x = self.preprocess(images)
+        if self.training and self.augment:
+            x = augment_batch(x)
+        return self.head(self.backbone(x))
+
+    def _step(self, batch, stage: str) -> torch.Tensor:
+        images, labels, _ = batch
+        logits = self(images)
+        loss = self.criterion(logits, labels)
+        acc = (logits.argmax(dim=1) == labels).float().mean()
+        on_step = stage == "train"
+        self.log(f"{stage}/loss", loss, on_step=on_step, on_epoch=True, prog_bar=True,
+                 batch_size=len(labels))
+        self.log(f"{stage}/acc", acc, on_step=on_step, on_epoch=True, prog_bar=True,
+                 batch_size=len(labels))
+        return loss
+
+    def training_step(self, batch, batch_idx: int) -> torch.Tensor:
+        return self._step(batch, "train")
+
+    def validation_step(self, batch, batch_idx: int) -> None:
+        self._step(batch, "val")
+
+    def on_test_epoch_start(self) -> None:
+        self._test_chunks = []
+
+    def test_step(self, batch, batch_idx: int) -> None:
+        images, _, index = batch
+        self._test_chunks.append((index.cpu(), self(images).float().cpu()))
+
+    def on_test_epoch_end(self) -> None:
+        index = torch.cat([i for i, _ in self._test_chunks])
+        logits = torch.cat([l for _, l in self._test_chunks])
+        out = torch.empty_like(logits)
+        out[index] = logits
+        self.test_logits = out.numpy()
+        self._test_chunks = []
+
+    def configure_optimizers(self):
+        cfg = self.cfg
+        backbone_params = [p for p in self.backbone.parameters() if p.requires_grad]
+        groups = [{"params": list(self.head.parameters()), "lr": cfg.lr}]
+        if backbone_params and cfg.backbone_lr_scale > 0:
+            groups.append({"params": backbone_params, "lr": cfg.lr * cfg.backbone_lr_scale})
+        if cfg.optimizer == "sgd":
+            optimizer = torch.optim.SGD(groups, lr=cfg.lr, momentum=cfg.momentum,
+                                        weight_decay=cfg.weight_decay)
+        elif cfg.optimizer == "adam":
+            optimizer = torch.optim.Adam(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
+        else:
+            optimizer = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
+        if cfg.scheduler == "none":
+            return optimizer
+        if cfg.scheduler == "step":
+            scheduler = torch.optim.lr_scheduler.StepLR(optimizer, cfg.step_size_epochs, cfg.gamma)
+            return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
+        total = max(int(self.trainer.estimated_stepping_batches), 1)
+        scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}

@@ -130,18 +130,22 @@ def plot_localization_errors(
         share = np.arange(1, len(ordered) + 1) / len(ordered)
         right.step(ordered, share, where="post", color=colour,
                    label=f"{name} (median {np.median(errors):.1f} m)")
+    lines = ["error ≤   top-1   best of 5"]
     for t in thresholds_m:
         for ax in (left, right):
             ax.axvline(t, color="grey", ls="--", lw=0.8)
-        right.annotate(f"{t:g} m: {np.mean(top1 <= t):.0%}", (t, np.mean(top1 <= t)),
-                       xytext=(4, -10), textcoords="offset points", fontsize=8)
+        lines.append(f"{t:>5g} m   {np.mean(top1 <= t):>5.1%}   {np.mean(top5 <= t):>7.1%}")
+    right.text(0.98, 0.03, "\n".join(lines), transform=right.transAxes, ha="right", va="bottom",
+               family="monospace", fontsize=8.5,
+               bbox={"facecolor": "white", "edgecolor": "grey", "alpha": 0.9})
     right.set_ylim(0, 1.02)
     right.set_ylabel("share of valid test images with error ≤ x")
-    right.set_title("Cumulative share (top-1 values annotated)")
+    right.set_title("Cumulative share")
     for ax in (left, right):
         ax.set_xscale("log")
-        ax.set_xlabel(f"error from predicted class medoid to true position [m] "
-                      f"(< {_MIN_PLOTTED_ERROR_M} m drawn at {_MIN_PLOTTED_ERROR_M})")
+        ax.set_xlabel("error: predicted class medoid → true position [m]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=9, loc="upper left")
+    left.text(0.98, 0.98, f"errors < {_MIN_PLOTTED_ERROR_M:g} m\ndrawn at {_MIN_PLOTTED_ERROR_M:g} m",
+              transform=left.transAxes, ha="right", va="top", fontsize=7, color="grey")
     return save(fig, path)

@@ -21,6 +21,8 @@ from vpcframe.types import Session
 
 #: Side of one image tile, in inches.
 _TILE_IN = 1.55
+#: Narrowest figure, so that titles fit.
+_MIN_WIDTH_IN = 6.0
 
 
 def plot_class_gallery(
@@ -35,12 +37,11 @@ def plot_class_gallery(
     present = np.flatnonzero(medoids.index >= 0)
     rng = np.random.default_rng(seed)
     chosen = np.sort(rng.choice(present, size=min(n_classes, len(present)), replace=False))
-    cols = max(1, math.ceil(math.sqrt(len(chosen) * 1.5)))
+    cols = _grid_columns(len(chosen))
     rows = max(1, math.ceil(len(chosen) / cols))
-    fig = new_figure(cols * _TILE_IN, rows * _TILE_IN * 1.1 + 0.5)
+    fig = new_figure(max(cols * _TILE_IN, _MIN_WIDTH_IN), rows * _TILE_IN * 1.1 + 0.5)
     fig.suptitle(
-        f"Representative training image of {len(chosen)} of {len(present)} classes "
-        f"(image at the class medoid)",
+        f"{len(chosen)} of {len(present)} classes: the training image at each class medoid",
         fontsize=11,
     )
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
@@ -65,7 +66,7 @@ def plot_top5_examples(
     rng = np.random.default_rng(seed)
     queries = np.sort(rng.choice(valid, size=min(n_queries, len(valid)), replace=False))
     rows = max(1, len(queries))
-    fig = new_figure(cols * _TILE_IN, rows * _TILE_IN * 1.15 + 0.5)
+    fig = new_figure(max(cols * _TILE_IN, _MIN_WIDTH_IN), rows * _TILE_IN * 1.15 + 0.5)
     if len(queries) == 0:
         message(fig.subplots(), "no valid test image")
         return save(fig, path)
@@ -85,6 +86,14 @@ def plot_top5_examples(
                   frame=colour)
         _tile(axes[row, -1], train.images[medoid_index[gt]], f"truth: class {gt}", frame=INVALID)
     return save(fig, path)
+
+
+def _grid_columns(n: int) -> int:
+    """Columns of a grid for ``n`` tiles: at least as wide as tall, fewest empty cells."""
+    if n <= 1:
+        return 1
+    candidates = range(math.ceil(math.sqrt(n)), math.ceil(math.sqrt(2 * n)) + 1)
+    return min(candidates, key=lambda cols: (-n % cols, cols))
 
 
 def _tile(ax: Axes, image: np.ndarray, title: str, frame: str | None = None) -> None:

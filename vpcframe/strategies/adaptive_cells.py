@@ -6,7 +6,8 @@ With ``heading_bins`` > 1 the images are first divided into that many equal head
 each sector gets its own tree over the same root square (so every class respects ``img_max``
 and cells of different sectors align). Leaves with fewer than ``img_min`` images are absorbed
 as in ``grid_heading`` (``small_classes``: ``merge`` or ``drop``; PlaNet drops them from
-training, but every image keeps a label). The number of classes is data-dependent.
+training, but every image keeps a label; a heading sector of difference costs
+``sector_cost_m``). The number of classes is data-dependent.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from vpcframe.strategies.base import (
 from vpcframe.strategies.headings import heading_bins
 from vpcframe.strategies.labels import group_labels
 from vpcframe.strategies.quadtree import bounding_square, quadtree_leaves
-from vpcframe.strategies.small_classes import SMALL_CLASS_MODES, absorb_small_classes
+from vpcframe.strategies.small_classes import SMALL_CLASS_MODES, absorb_small_classes, pose_points
 from vpcframe.types import Poses
 
 log = logging.getLogger(__name__)
@@ -45,6 +46,8 @@ class AdaptiveCellsConfig(StrategyConfig):
             1 ignores heading).
         min_cell_m: cells are never split below this side in metres (> 0).
         small_classes: ``merge`` or ``drop``, as in ``grid_heading``.
+        sector_cost_m: when absorbing small classes, one heading sector of difference counts
+            as this many metres (>= 0; unused with ``heading_bins`` = 1).
     """
 
     img_max: int = 50
@@ -52,6 +55,7 @@ class AdaptiveCellsConfig(StrategyConfig):
     heading_bins: int = 1
     min_cell_m: float = 1.0
     small_classes: str = "merge"
+    sector_cost_m: float = 10.0
 
     def __post_init__(self) -> None:
         require_int("img_max", self.img_max, minimum=1)
@@ -63,6 +67,7 @@ class AdaptiveCellsConfig(StrategyConfig):
         require_int("heading_bins", self.heading_bins, minimum=1)
         require_real("min_cell_m", self.min_cell_m, low=0.0)
         require_choice("small_classes", self.small_classes, SMALL_CLASS_MODES)
+        require_real("sector_cost_m", self.sector_cost_m, low=0.0, low_open=False)
 
 
 class AdaptiveCellsStrategy(PartitionStrategy):
@@ -87,9 +92,8 @@ class AdaptiveCellsStrategy(PartitionStrategy):
             members = np.flatnonzero(bins == b)
             leaves[members] = quadtree_leaves(poses.xy[members], root, cfg.img_max, cfg.min_cell_m)
         labels = group_labels(bins, leaves)
-        labels = absorb_small_classes(
-            labels, poses.xy, bins, cfg.heading_bins, cfg.img_min, cfg.small_classes, "img_min"
-        )
+        points = pose_points(poses.xy, poses.yaw, cfg.sector_cost_m, 360.0 / cfg.heading_bins)
+        labels = absorb_small_classes(labels, points, cfg.img_min, cfg.small_classes, "img_min")
         log.info("adaptive_cells: %d classes (img_max=%d, img_min=%d)", labels.max() + 1,
                  cfg.img_max, cfg.img_min)
         return labels

@@ -7,9 +7,9 @@ the same direction falls into the same class whatever the time. Heading sectors 
 sector is narrower. Classes with fewer than ``min_images`` images are absorbed according to
 ``small_classes`` (see :mod:`vpcframe.strategies.small_classes`): CosPlace drops them from
 training, but the strategy contract labels every image, so ``drop`` hands each of their images
-to the class of the nearest kept image with the nearest heading sector and ``merge`` moves the
-whole small class to the nearest kept class (centroid to centroid) of that sector. The number
-of classes is data-dependent.
+to the class of the nearest kept image and ``merge`` moves the whole small class to the nearest
+kept class (centroid to centroid), where one heading sector of difference costs as much as one
+cell side M. The number of classes is data-dependent.
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ import numpy as np
 
 from vpcframe.plugins.contracts import StrategyConfig
 from vpcframe.strategies.base import PartitionStrategy, require_choice, require_int, require_real
-from vpcframe.strategies.headings import heading_bins, n_heading_bins
+from vpcframe.strategies.headings import heading_bins
 from vpcframe.strategies.labels import group_labels
-from vpcframe.strategies.small_classes import SMALL_CLASS_MODES, absorb_small_classes
+from vpcframe.strategies.small_classes import SMALL_CLASS_MODES, absorb_small_classes, pose_points
 from vpcframe.types import Poses
 
 log = logging.getLogger(__name__)
@@ -40,7 +40,8 @@ class GridHeadingConfig(StrategyConfig):
         min_images: classes with fewer images are absorbed (integer >= 1). CosPlace uses 10;
             the default 2 only absorbs singletons, so small synthetic worlds keep their classes.
         small_classes: ``merge`` (whole class into the nearest kept class) or ``drop`` (each
-            image into the class of its nearest kept image).
+            image into the class of its nearest kept image); one heading sector of difference
+            counts as M metres.
     """
 
     M: float = 10.0
@@ -71,9 +72,7 @@ class GridHeadingStrategy(PartitionStrategy):
         cells = grid_cells(poses.xy, cfg.M)
         bins = heading_bins(poses.yaw, cfg.alpha)
         labels = group_labels(cells[:, 0], cells[:, 1], bins)
-        labels = absorb_small_classes(
-            labels, poses.xy, bins, n_heading_bins(cfg.alpha), cfg.min_images,
-            cfg.small_classes, "min_images",
-        )
+        points = pose_points(poses.xy, poses.yaw, sector_cost_m=cfg.M, alpha_deg=cfg.alpha)
+        labels = absorb_small_classes(labels, points, cfg.min_images, cfg.small_classes, "min_images")
         log.info("grid_heading: %d classes (M=%g m, alpha=%g deg)", labels.max() + 1, cfg.M, cfg.alpha)
         return labels

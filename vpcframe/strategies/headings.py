@@ -1,4 +1,4 @@
-"""Heading bins: yaw (radians) to equal sectors of the compass, and distances between sectors."""
+"""Heading bins: yaw (radians) to equal sectors of the compass."""
 
 from __future__ import annotations
 
@@ -23,9 +23,3 @@ def heading_bins(yaw: np.ndarray, alpha_deg: float) -> np.ndarray:
     n_bins = n_heading_bins(alpha_deg)
     index = np.floor(deg / alpha_deg).astype(np.int64)
     return np.clip(index, 0, n_bins - 1) % n_bins
-
-
-def bin_distance(a: np.ndarray | int, b: np.ndarray | int, n_bins: int) -> np.ndarray:
-    """Circular distance in sectors between heading bins ``a`` and ``b`` (broadcastable)."""
-    d = np.abs(np.asarray(a, dtype=np.int64) - np.asarray(b, dtype=np.int64)) % n_bins
-    return np.minimum(d, n_bins - d)

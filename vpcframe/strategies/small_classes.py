@@ -8,41 +8,45 @@ out; they differ in granularity:
 * ``drop``: the small class is dissolved and *each of its images* takes the class of the nearest
   kept image, as a test image takes the class of its nearest training image in the ground truth.
 
-In both modes the candidates are restricted to the heading bin nearest to the small class's own
-(its own bin when it has a kept class, else the nearest bins around the compass), so a place
-seen in one direction is not merged into the opposite direction while a same-direction class
-exists. Distances are Euclidean in (x, y) metres.
+"Nearest" is measured in the pose embedding of :func:`pose_points`, where a difference of one
+heading sector costs about ``sector_cost_m`` metres: a small class joins a nearby class facing
+the same way rather than the opposite direction of the same street, and never a same-direction
+class hundreds of metres away when a class next to it faces a neighbouring sector.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from vpcframe.strategies.base import key
-from vpcframe.strategies.headings import bin_distance
 from vpcframe.strategies.labels import relabel_first_appearance
 
 #: Values of the ``small_classes`` option.
 SMALL_CLASS_MODES = ("merge", "drop")
 
 
+def pose_points(xy: np.ndarray, yaw: np.ndarray, sector_cost_m: float, alpha_deg: float) -> np.ndarray:
+    """``(N, 4)`` float64 ``(x, y, s·cos yaw, s·sin yaw)`` in metres.
+
+    ``s = sector_cost_m / (2 sin(alpha/2))``, so two headings one sector (``alpha_deg``) apart
+    are ``sector_cost_m`` apart; with ``alpha_deg >= 360`` (no heading sectors) ``s = 0``.
+    """
+    scale = 0.0 if alpha_deg >= 360.0 else sector_cost_m / (2.0 * math.sin(math.radians(alpha_deg) / 2.0))
+    yaw = np.asarray(yaw, dtype=np.float64)
+    return np.column_stack([np.asarray(xy, dtype=np.float64), scale * np.cos(yaw), scale * np.sin(yaw)])
+
+
 def absorb_small_classes(
-    labels: np.ndarray,
-    xy: np.ndarray,
-    bins: np.ndarray,
-    n_bins: int,
-    min_size: int,
-    mode: str,
-    param: str,
+    labels: np.ndarray, points: np.ndarray, min_size: int, mode: str, param: str
 ) -> np.ndarray:
     """Relabel the images of classes with fewer than ``min_size`` images.
 
     Args:
-        labels: ``(N,)`` int64 contiguous labels; every class lies in one heading bin.
-        xy: ``(N, 2)`` float64 positions in metres.
-        bins: ``(N,)`` int64 heading bin of each image, ``0..n_bins-1``.
-        n_bins: number of heading bins (1 when headings are ignored).
+        labels: ``(N,)`` int64 contiguous labels.
+        points: ``(N, d)`` float64 pose embedding (see :func:`pose_points`).
         min_size: classes smaller than this are absorbed.
         mode: ``"merge"`` or ``"drop"`` (see the module docstring).
         param: the config key of ``min_size``, for the error message.
@@ -65,46 +69,19 @@ def absorb_small_classes(
             f"{key(param)}={min_size} leaves no class: the largest class has {sizes.max()} "
             f"images; lower {key(param)}"
         )
-    first_image = np.full(len(sizes), len(labels))
-    np.minimum.at(first_image, labels, np.arange(len(labels)))
-    class_bin = bins[first_image]
-    new = labels.copy()
     if mode == "merge":
-        centroids = np.zeros((len(sizes), 2))
-        np.add.at(centroids, labels, xy)
+        centroids = np.zeros((len(sizes), points.shape[1]))
+        np.add.at(centroids, labels, points)
         centroids /= sizes[:, None]
         kept_ids = np.flatnonzero(kept)
-        target = _nearest_in_nearest_bin(
-            centroids[~kept], class_bin[~kept], centroids[kept_ids], class_bin[kept_ids], n_bins
-        )
+        _, nearest = cKDTree(centroids[kept_ids]).query(centroids[~kept], k=1)
         mapping = np.arange(len(sizes))
-        mapping[np.flatnonzero(~kept)] = kept_ids[target]
+        mapping[~kept] = kept_ids[np.asarray(nearest, dtype=np.int64)]
         new = mapping[labels]
     else:
         small_img = ~kept[labels]
         kept_img = np.flatnonzero(~small_img)
-        target = _nearest_in_nearest_bin(
-            xy[small_img], bins[small_img], xy[kept_img], bins[kept_img], n_bins
-        )
-        new[small_img] = labels[kept_img[target]]
+        _, nearest = cKDTree(points[kept_img]).query(points[small_img], k=1)
+        new = labels.copy()
+        new[small_img] = labels[kept_img[np.asarray(nearest, dtype=np.int64)]]
     return relabel_first_appearance(new)
-
-
-def _nearest_in_nearest_bin(
-    query_xy: np.ndarray,
-    query_bin: np.ndarray,
-    ref_xy: np.ndarray,
-    ref_bin: np.ndarray,
-    n_bins: int,
-) -> np.ndarray:
-    """Index into the references of each query's nearest reference among the nearest bins."""
-    result = np.empty(len(query_xy), dtype=np.int64)
-    ref_bins_present = np.unique(ref_bin)
-    for b in np.unique(query_bin):
-        queries = np.flatnonzero(query_bin == b)
-        dist = bin_distance(b, ref_bins_present, n_bins)
-        near_bins = ref_bins_present[dist == dist.min()]
-        candidates = np.flatnonzero(np.isin(ref_bin, near_bins))
-        _, nearest = cKDTree(ref_xy[candidates]).query(query_xy[queries], k=1)
-        result[queries] = candidates[np.asarray(nearest, dtype=np.int64)]
-    return result

@@ -1,0 +1,79 @@
+"""MLflow helpers: params flattening, run names, job runs in a real SQLite store."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mlflow.tracking import MlflowClient
+
+from vpcframe.pipeline import format_metrics
+from vpcframe.stages.evaluate import score
+from vpcframe.stages.partition import check_labels, partition_table
+from vpcframe.tracking import names
+from vpcframe.tracking.mlflow_run import ensure_experiment, start_job_run
+from vpcframe.tracking.params import MAX_PARAM_LENGTH, default_run_name, flatten_config
+
+
+def test_flatten_config_dotted_keys():
+    flat = flatten_config({"strategy": {"name": "time", "K": 5}, "seed": 0,
+                           "metrics": {"sr": {"topk": [1, 5]}}, "x": None, "long": "a" * 7000})
+    assert flat["strategy.name"] == "time" and flat["strategy.K"] == "5" and flat["seed"] == "0"
+    assert flat["metrics.sr.topk"] == "[1, 5]" and flat["x"] == "None"
+    assert len(flat["long"]) == MAX_PARAM_LENGTH and flat["long"].endswith("...")
+
+
+def test_default_run_name_is_readable():
+    assert default_run_name({"strategy": {"name": "location", "K": 100}, "seed": 0}) == "location K=100 seed=0"
+    assert default_run_name({"strategy": {"name": "grid_heading", "M": 10}, "seed": 2}) == "grid_heading seed=2"
+
+
+def test_job_run_in_sqlite_store(tmp_path):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    run = start_job_run(uri, "exp-a", "time K=3 seed=0", tags={"custom": "1"})
+    params = {f"p{i}": str(i) for i in range(250)}  # more than one log_batch request
+    run.log_params(params)
+    run.log_metrics({"test/sr_top1": 0.25})
+    run.end("FINISHED")
+    client = MlflowClient(uri)
+    got = client.get_run(run.run_id)
+    assert got.info.status == "FINISHED" and got.info.run_name == "time K=3 seed=0"
+    assert got.data.params == params
+    assert got.data.metrics == {"test/sr_top1": 0.25}
+    assert got.data.tags["custom"] == "1" and names.VERSION_TAG in got.data.tags
+    experiment = client.get_experiment(run.experiment_id)
+    assert experiment.tags[names.EXPERIMENT_KIND_TAG] == names.EXPERIMENT_KIND
+    assert ensure_experiment(client, "exp-a") == run.experiment_id
+
+
+def test_check_labels_enforces_the_strategy_contract():
+    assert check_labels(np.array([0, 0, 1, 2]), 4, "s").dtype == np.int64
+    with pytest.raises(RuntimeError, match="shape"):
+        check_labels(np.array([0, 1]), 3, "s")
+    with pytest.raises(RuntimeError, match="not contiguous"):
+        check_labels(np.array([0, 2, 2]), 3, "s")
+    with pytest.raises(RuntimeError, match="integers"):
+        check_labels(np.array([0.0, 1.0]), 2, "s")
+
+
+def test_partition_table_columns():
+    from vpcframe.types import Poses, Session
+
+    poses = Poses(np.array([1, 2], dtype=np.int64), np.array([[0.0, 1.0], [2.0, 3.0]]), np.array([0.1, 0.2]))
+    session = Session("s", poses, np.zeros((2, 4, 4, 3), np.uint8), "fp")
+    table = partition_table(session, np.array([0, 1]))
+    assert list(table.columns) == ["utime", "x", "y", "yaw", "label"]
+    assert table.iloc[1].tolist() == [2, 2.0, 3.0, 0.2, 1]
+
+
+def test_score_prefixes_and_rejects_duplicate_keys():
+    class Fixed:
+        def __init__(self, values):
+            self.values = values
+
+        def compute(self, ctx):
+            return self.values
+
+    assert score({"a": Fixed({"x": 1})}, None) == {"test/x": 1.0}
+    with pytest.raises(RuntimeError, match="test/x"):
+        score({"a": Fixed({"x": 1}), "b": Fixed({"x": 2})}, None)
+    assert "test/x" in format_metrics({"test/x": 0.5})

@@ -1,0 +1,204 @@
+"""Content-addressed cache of appearance descriptors.
+
+An entry is ``cache_dir/features/<key>.npy`` (the ``(N, D)`` float32 array) plus
+``<key>.json`` (its manifest). ``key`` is a hash of the *key inputs*: the session's content
+(``session.fingerprint`` and image shape) and the extractor's fingerprint (weights,
+preprocessing, descriptor options). So a sweep over strategies and K computes each session's
+descriptors once, including when its jobs run in parallel processes: computing holds a file
+lock per key, and files are written to a temporary name and moved in place (``os.replace``),
+so a reader never sees half a file.
+
+An entry whose array cannot be read or disagrees with its manifest (shape, dtype, size, SHA-256
+of the data, key inputs) is recomputed, with a :class:`FeatureCacheWarning`.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import logging
+import os
+import time
+import uuid
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from filelock import FileLock
+
+from vpcframe import __version__
+from vpcframe.features.batching import check_batching
+from vpcframe.features.extract import extract_descriptors
+from vpcframe.plugins.contracts import Extractor
+from vpcframe.types import Session
+
+log = logging.getLogger(__name__)
+
+#: Version of the entry layout; part of the key.
+CACHE_FORMAT = 1
+FEATURES_SUBDIR = "features"
+
+
+class FeatureCacheWarning(UserWarning):
+    """A cache entry was unreadable or inconsistent and is being recomputed."""
+
+
+def key_inputs(extractor: Extractor, session: Session) -> dict[str, Any]:
+    """The JSON-able facts that determine a session's descriptors (hashed into the key)."""
+    return {
+        "format": CACHE_FORMAT,
+        "session": {
+            "fingerprint": session.fingerprint,
+            "shape": list(session.images.shape),
+            "dtype": str(session.images.dtype),
+        },
+        "extractor": extractor.fingerprint(),
+    }
+
+
+def _canonical_json(obj: Any, what: str) -> str:
+    try:
+        return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{what} must be JSON-able (str, numbers, lists, dicts): {exc}") from None
+
+
+def cache_key(extractor: Extractor, session: Session) -> tuple[str, dict[str, Any]]:
+    """``(key, key_inputs)``: the key is the first 32 hex digits of the inputs' SHA-256."""
+    inputs = key_inputs(extractor, session)
+    text = _canonical_json(inputs, f"{type(extractor).__name__}.fingerprint()")
+    return hashlib.sha256(text.encode()).hexdigest()[:32], inputs
+
+
+def entry_paths(cache_dir: Path, key: str) -> tuple[Path, Path, Path]:
+    """``(array .npy, manifest .json, lock file)`` of an entry."""
+    folder = Path(cache_dir) / FEATURES_SUBDIR
+    return folder / f"{key}.npy", folder / f"{key}.json", folder / f"{key}.lock"
+
+
+def _sha256_array(array: np.ndarray) -> str:
+    return hashlib.sha256(memoryview(np.ascontiguousarray(array)).cast("B")).hexdigest()
+
+
+def _read_entry(
+    npy: Path, manifest: Path, inputs: dict[str, Any], shape: tuple[int, int]
+) -> tuple[np.ndarray | None, str | None]:
+    """``(array, None)`` for a valid entry, ``(None, None)`` when there is none, and
+    ``(None, problem)`` when one exists but is broken."""
+    if not npy.exists() and not manifest.exists():
+        return None, None
+    if not manifest.exists():
+        return None, f"{npy.name} has no manifest"
+    if not npy.exists():
+        return None, f"{manifest.name} has no data file"
+    try:
+        meta = json.loads(manifest.read_text())
+    except (OSError, ValueError) as exc:
+        return None, f"manifest {manifest.name} is unreadable ({exc})"
+    try:
+        array = np.load(npy, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
+        return None, f"{npy.name} is unreadable or truncated ({exc})"
+    if meta.get("inputs") != json.loads(_canonical_json(inputs, "key inputs")):
+        return None, "manifest key inputs differ from the request"
+    if array.dtype != np.float32 or array.shape != shape:
+        return None, f"{npy.name} holds {array.shape} {array.dtype}, expected {shape} float32"
+    if meta.get("shape") != list(shape) or meta.get("nbytes") != array.nbytes:
+        return None, f"{npy.name} does not match the shape/size in its manifest"
+    if meta.get("sha256") != _sha256_array(array):
+        return None, f"{npy.name} content does not match its manifest's SHA-256"
+    return array, None
+
+
+def _atomic_write(path: Path, write: Any) -> None:
+    """Write ``path`` through a temporary file in the same folder, fsync, then ``os.replace``."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _write_entry(npy: Path, manifest: Path, key: str, inputs: dict[str, Any],
+                 session: Session, array: np.ndarray, seconds: float) -> None:
+    meta = {
+        "key": key,
+        "inputs": inputs,
+        "session_name": session.name,
+        "shape": list(array.shape),
+        "dtype": str(array.dtype),
+        "nbytes": int(array.nbytes),
+        "sha256": _sha256_array(array),
+        "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "compute_seconds": round(seconds, 3),
+        "vpcframe_version": __version__,
+    }
+    # Data first, manifest second: an entry is valid only once both agree.
+    _atomic_write(npy, lambda f: np.save(f, array, allow_pickle=False))
+    _atomic_write(manifest, lambda f: f.write(json.dumps(meta, indent=2, sort_keys=True).encode()))
+
+
+def compute_descriptors(
+    extractor: Extractor,
+    session: Session,
+    cache_dir: Path,
+    batch_size: int = 64,
+    num_workers: int = 0,
+    progress: bool = True,
+    *,
+    device: Any = None,
+) -> np.ndarray:
+    """``(N, D)`` float32 descriptors of ``session``'s images, computed at most once.
+
+    Args:
+        extractor: the appearance extractor (its ``fingerprint()`` is part of the key).
+        session: ``session.fingerprint`` and the image shape identify its content.
+        cache_dir: root of the cache; entries go to ``cache_dir/features/``.
+        batch_size, num_workers, progress, device: as in
+            :func:`~vpcframe.features.extract.extract_descriptors` (they do not change the values,
+            so they are not part of the key).
+
+    Returns:
+        The descriptors, row ``i`` for image ``i``, ``D = extractor.descriptor_dim``.
+
+    Concurrent callers with the same key (threads or processes) compute once: the first takes
+    the entry's file lock and computes, the others wait for it and read its result.
+    """
+    check_batching(batch_size, num_workers)
+    key, inputs = cache_key(extractor, session)
+    shape = (len(session), int(extractor.descriptor_dim))
+    npy, manifest, lock_path = entry_paths(Path(cache_dir), key)
+
+    array, _ = _read_entry(npy, manifest, inputs, shape)  # fast path, no lock
+    if array is not None:
+        log.info("features of %s (%s) read from cache %s", session.name, extractor.config.name, npy)
+        return array
+
+    npy.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(lock_path)):
+        array, problem = _read_entry(npy, manifest, inputs, shape)  # another process may have finished
+        if array is not None:
+            log.info("features of %s read from cache %s (computed by another process)", session.name, npy)
+            return array
+        if problem is not None:
+            warnings.warn(
+                f"feature cache entry {key} is broken ({problem}); recomputing it",
+                FeatureCacheWarning,
+                stacklevel=2,
+            )
+        log.info("computing %s features of %s (%d images)", extractor.config.name, session.name, shape[0])
+        t0 = time.perf_counter()
+        array = extract_descriptors(
+            extractor, session.images, batch_size=batch_size, num_workers=num_workers,
+            progress=progress, device=device,
+            desc=f"features {extractor.config.name or type(extractor).__name__} {session.name}",
+        )
+        _write_entry(npy, manifest, key, inputs, session, array, time.perf_counter() - t0)
+    return array

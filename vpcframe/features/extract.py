@@ -1,0 +1,78 @@
+"""Batched descriptor extraction (no caching; see :mod:`vpcframe.features.cache`)."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from vpcframe.features.batching import batch_loader, check_batching
+from vpcframe.plugins.contracts import Extractor
+
+log = logging.getLogger(__name__)
+
+
+def resolve_device(device: Any = None) -> torch.device:
+    """``None`` → CUDA when available, else CPU; otherwise ``torch.device(device)``."""
+    if device is None:
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+def extract_descriptors(
+    extractor: Extractor,
+    images: np.ndarray,
+    batch_size: int = 64,
+    num_workers: int = 0,
+    progress: bool = True,
+    device: Any = None,
+    desc: str | None = None,
+) -> np.ndarray:
+    """Run the extractor's descriptor model over every image.
+
+    Args:
+        extractor: gives ``preprocess`` and ``build_descriptor_model``.
+        images: ``(N, H, W, 3)`` uint8 (a memmap is read batch by batch).
+        batch_size: images per forward pass (>= 1).
+        num_workers: DataLoader worker processes reading batches ahead (0: in this process).
+        progress: show a tqdm bar (images/s).
+        device: where the model runs (``None``: CUDA if available, else CPU).
+        desc: label of the progress bar.
+
+    Returns:
+        ``(N, D)`` float32 descriptors, ``D = extractor.descriptor_dim``, row ``i`` for image ``i``.
+
+    Raises:
+        ValueError: bad ``batch_size``/``num_workers``; RuntimeError: the model returned another
+        shape or non-finite values.
+    """
+    check_batching(batch_size, num_workers)
+    n, dim = len(images), int(extractor.descriptor_dim)
+    out = np.empty((n, dim), dtype=np.float32)
+    if n == 0:
+        return out
+    dev = resolve_device(device)
+    model = extractor.build_descriptor_model().to(dev).eval()
+    loader = batch_loader(images, batch_size, num_workers, pin_memory=dev.type == "cuda")
+    start = 0
+    with torch.inference_mode(), tqdm(total=n, desc=desc or "features", unit="img",
+                                      disable=not progress, leave=False) as bar:
+        for batch in loader:
+            x = extractor.preprocess(batch.to(dev, non_blocking=True))
+            y = model(x)
+            b = len(batch)
+            if tuple(y.shape) != (b, dim):
+                raise RuntimeError(
+                    f"{type(extractor).__name__}'s descriptor model returned {tuple(y.shape)} "
+                    f"for a batch of {b}; expected ({b}, {dim})"
+                )
+            out[start:start + b] = y.to(device="cpu", dtype=torch.float32).numpy()
+            start += b
+            bar.update(b)
+    if not np.isfinite(out).all():
+        bad = int((~np.isfinite(out)).any(axis=1).sum())
+        raise RuntimeError(f"{type(extractor).__name__} produced non-finite descriptors for {bad} images")
+    return out

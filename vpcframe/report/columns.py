@@ -1,0 +1,99 @@
+"""What the report shows: the runs' identity columns and metric columns, where each comes from
+in MLflow, and how each value is written (the paper's Table 1 style: ``31.6%``)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from vpcframe.tracking import names
+
+
+def percent(digits: int) -> Callable[[float], str]:
+    """A formatter of shares in [0, 1] as percentages: ``percent(1)(0.316) == "31.6%"``."""
+    return lambda value: f"{100.0 * value:.{digits}f}%"
+
+
+def fixed(digits: int, unit: str = "") -> Callable[[float], str]:
+    """A formatter with ``digits`` decimals and an optional unit: ``fixed(1, " m")(3.14)``."""
+    return lambda value: f"{value:.{digits}f}{unit}"
+
+
+@dataclass(frozen=True)
+class Identity:
+    """A column that identifies a run, read from an MLflow param."""
+
+    key: str
+    header: str
+    param: str
+    numeric: bool = False
+
+
+@dataclass(frozen=True)
+class MetricColumn:
+    """A metric column: ``key`` in the tables, ``metric`` the MLflow key, ``fmt`` the writer."""
+
+    key: str
+    header: str
+    metric: str
+    fmt: Callable[[float], str]
+    #: Values are shares in [0, 1] (plotted as percentages).
+    share: bool = False
+
+
+IDENTITIES: tuple[Identity, ...] = (
+    Identity("strategy", "Strategy", "strategy.name"),
+    Identity("K", "K", "strategy.K", numeric=True),
+    Identity("seed", "seed", "seed", numeric=True),
+    Identity("extractor", "extractor", "extractor.name"),
+    Identity("dataset", "dataset", "dataset.name"),
+)
+
+#: The paper's Table 1 (#Class, top-5 SR, top-1 NSR, Loss), then the extra columns.
+METRICS: tuple[MetricColumn, ...] = (
+    MetricColumn("n_classes", "#Class", f"{names.PARTITION_PREFIX}n_classes", fixed(0)),
+    MetricColumn("sr_top5", "top-5 SR", f"{names.TEST_PREFIX}sr_top5", percent(1), share=True),
+    MetricColumn("nsr_top1", "top-1 NSR", f"{names.TEST_PREFIX}nsr_top1", percent(3), share=True),
+    MetricColumn("loss", "Loss", f"{names.TEST_PREFIX}loss", fixed(2)),
+    MetricColumn("sr_top1", "top-1 SR", f"{names.TEST_PREFIX}sr_top1", percent(1), share=True),
+    MetricColumn("loc_median_m", "loc. median", f"{names.TEST_PREFIX}loc_median_m", fixed(1, " m")),
+    MetricColumn(
+        "loc_within_18m", "loc. ≤ 18 m", f"{names.TEST_PREFIX}loc_within_18m", percent(1),
+        share=True,
+    ),
+)
+
+METRIC_BY_KEY = {column.key: column for column in METRICS}
+IDENTITY_BY_KEY = {identity.key: identity for identity in IDENTITIES}
+
+#: Keys a table may be grouped by (``--group-by``).
+GROUP_KEYS = ("strategy", "K", "extractor", "dataset")
+
+#: The paper's strategies first, in its order; any other strategy follows alphabetically.
+STRATEGY_ORDER = ("time", "location", "time_appearance", "location_appearance")
+
+#: Written for a missing value.
+MISSING = "–"
+
+
+def format_value(column: MetricColumn, value: float) -> str:
+    """``column.fmt(value)``, or :data:`MISSING` for NaN / None."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return MISSING
+    return column.fmt(float(value))
+
+
+def format_mean_std(column: MetricColumn, mean: float, std: float) -> str:
+    """``"31.6% ± 1.2%"``; just the mean where the std is NaN (one run)."""
+    text = format_value(column, mean)
+    if text == MISSING or std is None or math.isnan(std):
+        return text
+    return f"{text} ± {column.fmt(float(std))}"
+
+
+def strategy_sort_key(name: str) -> tuple[int, str]:
+    """Sort key putting the paper's strategies first, in its order."""
+    if name in STRATEGY_ORDER:
+        return (STRATEGY_ORDER.index(name), "")
+    return (len(STRATEGY_ORDER), str(name))

@@ -1,9 +1,10 @@
 """Benchmark of :func:`vpcframe.groundtruth.match_to_training` against brute force.
 
-Two synthetic drives (smooth random walks in a box, ~1 m between images, so both revisit
-places in every direction) stand in for a training and a test session. The script checks the
-fast matcher gives exactly the brute-force answer on a subset, times both there (ratio), and
-times the fast matcher at full scale (25k x 25k by default, NCLT's size).
+Synthetic drives (smooth random walks in a box, so they revisit places in every direction)
+stand in for a training and a test session, in three scenarios (see :func:`scenarios`). For
+each, the script checks that the fast matcher gives exactly the brute-force answer on an
+evenly spaced subset, times both there (speed-up), and times the fast matcher at full scale
+(25k x 25k by default, NCLT's size) against brute force extrapolated as N*M.
 
     ~/.cache/vpcframe-venv/bin/python bench/bench_groundtruth.py [--n 25000] [--n-check 5000]
 """
@@ -20,12 +21,16 @@ from vpcframe.groundtruth import match_to_training
 from vpcframe.types import Poses
 
 
-def random_drive(n: int, rng: np.random.Generator, box_m: float = 400.0, step_m: float = 1.0) -> Poses:
-    """``n`` poses of a smooth random walk that bounces inside a ``box_m`` square."""
+def random_drive(
+    n: int, rng: np.random.Generator, box_m: float = 400.0, step_m: float = 1.0,
+    turn_std: float = 0.05,
+) -> Poses:
+    """``n`` poses of a smooth random walk (heading change per step ~ N(0, ``turn_std``) rad)
+    that bounces inside a ``box_m`` square."""
     xy = np.empty((n, 2))
     yaw = np.empty(n)
     pos, heading = rng.uniform(0, box_m, 2), rng.uniform(-np.pi, np.pi)
-    turn = rng.normal(0, 0.05, n)
+    turn = rng.normal(0, turn_std, n)
     for i in range(n):
         heading += turn[i]
         nxt = pos + step_m * np.array([np.cos(heading), np.sin(heading)])
@@ -53,6 +58,27 @@ def brute_force(train: Poses, test: Poses, max_heading_deg: float, max_distance_
     return out
 
 
+def scenarios(n: int, rng: np.random.Generator) -> dict[str, tuple[Poses, Poses]]:
+    """Named (train, test) pairs of ``n`` poses each.
+
+    * ``drives``: two independent drives (~1 m steps): the ordinary case.
+    * ``offset22``: a dense, nearly straight drive (0.2 m steps) and its copy with 0.5 m noise
+      and every heading turned 22°: the nearest images are almost always just outside the
+      heading window, so the matcher must look past them (its worst case).
+    * ``stops``: the robot stands still 50 images at a time (exact duplicate positions, ties).
+    """
+    drives = (random_drive(n, rng), random_drive(n, rng))
+    dense = random_drive(n, rng, step_m=0.2, turn_std=0.005)
+    offset = Poses(dense.utime, dense.xy + rng.normal(0, 0.5, dense.xy.shape),
+                   np.angle(np.exp(1j * (dense.yaw + np.radians(22.0)))))
+    n_stops = max(1, n // 50)
+    xy = np.repeat(rng.uniform(0, 150, (n_stops, 2)), 50, axis=0)[:n]
+    yaw = np.repeat(rng.uniform(-np.pi, np.pi, n_stops), 50)[:n]
+    t = np.arange(len(xy), dtype=np.int64)
+    stops = (Poses(t, xy, yaw), Poses(t, xy[::-1].copy(), yaw[::-1].copy()))
+    return {"drives": drives, "offset22": (dense, offset), "stops": stops}
+
+
 def timed(fn, *args) -> tuple[float, np.ndarray]:
     t0 = time.perf_counter()
     result = fn(*args)
@@ -66,27 +92,27 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
-    train, test = random_drive(args.n, rng), random_drive(args.n, rng)
     h, d = 20.0, 18.0
-
-    sub = np.sort(rng.choice(args.n, size=min(args.n_check, args.n), replace=False))
-    tr_s, te_s = train.subset(sub), test.subset(sub)
-    t_fast_s, fast_s = timed(match_to_training, tr_s, te_s, h, d)
-    t_brute_s, brute_s = timed(brute_force, tr_s, te_s, h, d)
-    n_diff = int(np.count_nonzero(fast_s != brute_s))
-    print(f"check {len(sub)} x {len(sub)}: fast {t_fast_s:.3f} s, brute force {t_brute_s:.3f} s, "
-          f"speed-up x{t_brute_s / t_fast_s:.1f}, disagreements {n_diff}, "
-          f"valid {np.count_nonzero(fast_s >= 0)}")
-    if n_diff:
-        raise SystemExit("fast matcher disagrees with brute force")
-
-    t_fast, fast = timed(match_to_training, train, test, h, d)
-    print(f"full {args.n} x {args.n}: fast {t_fast:.3f} s ({args.n / t_fast:,.0f} test images/s), "
-          f"valid {np.count_nonzero(fast >= 0)}")
-    # Brute force grows as N*M: extrapolate its full-scale time from the check.
-    t_brute_est = t_brute_s * (args.n / len(sub)) ** 2
-    print(f"brute force at full scale, extrapolated (N*M): {t_brute_est:.1f} s, "
-          f"ratio x{t_brute_est / t_fast:.0f}")
+    print(f"| scenario | check N=M | fast (s) | brute force (s) | speed-up | disagreements "
+          f"| full N=M | fast (s) | valid | brute force, extrapolated (s) | ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    failed = False
+    for name, (train, test) in scenarios(args.n, rng).items():
+        n = len(train)
+        step = max(1, n // args.n_check)
+        sub = np.arange(0, n, step)
+        tr_s, te_s = train.subset(sub), test.subset(sub)
+        t_fast_s, fast_s = timed(match_to_training, tr_s, te_s, h, d)
+        t_brute_s, brute_s = timed(brute_force, tr_s, te_s, h, d)
+        n_diff = int(np.count_nonzero(fast_s != brute_s))
+        failed |= n_diff > 0
+        t_fast, fast = timed(match_to_training, train, test, h, d)
+        t_brute_est = t_brute_s * (n / len(sub)) ** 2  # all pairs: grows as N*M
+        print(f"| {name} | {len(sub)} | {t_fast_s:.3f} | {t_brute_s:.2f} | "
+              f"x{t_brute_s / t_fast_s:.0f} | {n_diff} | {n} | {t_fast:.3f} | "
+              f"{np.count_nonzero(fast >= 0)} | {t_brute_est:.0f} | x{t_brute_est / t_fast:.0f} |")
+    if failed:
+        raise SystemExit("the fast matcher disagrees with brute force")
 
 
 if __name__ == "__main__":

@@ -3,8 +3,11 @@
 For a test image, the candidates are the training images whose heading differs from its own by
 at most ``max_heading_deg`` (the difference wrapped to [0°, 180°], so 179° and -179° are 2°
 apart); the match is the candidate nearest in (x, y); the image is *invalid* (``-1``) when there
-is no candidate or the nearest is farther than ``max_distance_m``. Both bounds are inclusive.
-Among candidates at exactly the same distance the lowest training index wins.
+is no candidate or the nearest is farther than ``max_distance_m``. Both bounds are inclusive,
+up to :data:`HEADING_TOLERANCE_DEG` and :data:`DISTANCE_TOLERANCE_M`, which absorb the rounding
+of radian/degree conversions (``radians(179)`` and ``radians(-179)`` come out 1.99999...98°
+apart, ``radians(0)`` and ``radians(20)`` 19.99999...98°, others a hair over). Among candidates
+at the same distance the lowest training index wins.
 
 :func:`match_to_training` gives exactly this rule's answer without comparing all pairs. The
 circle of headings is cut into ``B = floor(360 / (max_heading_deg + margin))`` equal bins, each
@@ -26,8 +29,12 @@ from scipy.spatial import cKDTree
 from vpcframe.geometry import heading_difference_deg
 from vpcframe.types import Poses
 
+#: A candidate's heading difference may exceed ``max_heading_deg`` by this much (degrees).
+HEADING_TOLERANCE_DEG = 1e-9
+#: A match may lie this much (metres) beyond ``max_distance_m``.
+DISTANCE_TOLERANCE_M = 1e-9
 #: Extra width (degrees) of the heading bins over ``max_heading_deg``: keeps the three-bin
-#: window safe against rounding in the degree conversions.
+#: window safe against the tolerance and rounding in the degree conversions.
 _BIN_MARGIN_DEG = 1e-6
 #: Relative slack for comparing kd-tree distances with exactly recomputed ones.
 _DIST_SLACK = 1e-9
@@ -77,10 +84,11 @@ def match_to_training(
     if len(train) == 0 or len(test) == 0:
         return out
 
-    for members, queries in _heading_groups(train.yaw, test.yaw, float(max_heading_deg)):
+    max_heading = float(max_heading_deg) + HEADING_TOLERANCE_DEG
+    max_dist = float(max_distance_m) + DISTANCE_TOLERANCE_M
+    for members, queries in _heading_groups(train.yaw, test.yaw, max_heading):
         if len(members):
-            out[queries] = _match_group(train, test, members, queries, float(max_heading_deg),
-                                        float(max_distance_m))
+            out[queries] = _match_group(train, test, members, queries, max_heading, max_dist)
     return out
 
 
@@ -116,7 +124,7 @@ def _match_group(
     max_dist: float,
 ) -> np.ndarray:
     """The rule's answer for test images ``queries`` among training images ``members``
-    (which include every candidate of every query)."""
+    (which include every candidate of every query); the bounds already include tolerances."""
     tree = cKDTree(train.xy[members])
     bound = max_dist * (1 + _DIST_SLACK) + _DIST_SLACK  # never cuts off a point at max_dist
     result = np.full(len(queries), -1, dtype=np.int64)

@@ -1,0 +1,96 @@
+"""Each pipeline stage on its own, with real plugins loaded from entry points."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vpcframe.config.schema import GroundTruthConfig
+from vpcframe.plugins.contracts import Dataset, DatasetConfig
+from vpcframe.plugins.registry import get_registry
+from vpcframe.stages.features import appearance_features
+from vpcframe.stages.labelling import label_test_images, match_test_images, validate_gt_config
+from vpcframe.stages.partition import partition_training
+from vpcframe.stages.sessions import load_sessions
+from vpcframe.types import Poses, Session, SessionPair
+
+
+def straight_session(name: str, n: int, step_m: float = 1.0, yaw: float = 0.0) -> Session:
+    utime = np.arange(n, dtype=np.int64) * 200_000
+    xy = np.stack([np.arange(n) * step_m, np.zeros(n)], axis=1)
+    images = np.zeros((n, 16, 16, 3), np.uint8)
+    images[:, :, :, 0] = (np.arange(n) * 7 % 256)[:, None, None]
+    return Session(name, Poses(utime, xy, np.full(n, yaw)), images, fingerprint=f"{name}-{n}")
+
+
+class PairDataset(Dataset):
+    def __init__(self, pair: SessionPair):
+        super().__init__(DatasetConfig(name="pair"))
+        self.pair = pair
+        self.calls: list[tuple[int, Path]] = []
+
+    def load(self, image_size, cache_dir):
+        self.calls.append((image_size, cache_dir))
+        return self.pair
+
+
+def test_load_sessions_passes_size_and_cache_and_rejects_empty(tmp_path):
+    pair = SessionPair(straight_session("a", 10), straight_session("b", 5))
+    dataset = PairDataset(pair)
+    assert load_sessions(dataset, 64, tmp_path) is pair
+    assert dataset.calls == [(64, tmp_path)]
+    empty = PairDataset(SessionPair(straight_session("a", 10), straight_session("b", 0)))
+    with pytest.raises(ValueError, match="test session 'b' has no images"):
+        load_sessions(empty, 64, tmp_path)
+
+
+class CountingExtractor:
+    """Wraps a real extractor and counts descriptor-model builds (= extraction passes)."""
+
+    def __init__(self, inner):
+        self.inner, self.builds = inner, 0
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def build_descriptor_model(self):
+        self.builds += 1
+        return self.inner.build_descriptor_model()
+
+
+def test_features_only_for_strategies_that_need_them(tmp_path):
+    registry = get_registry()
+    extractor = CountingExtractor(registry.create("extractor", {"name": "colorhist", "image_size": 16}))
+    session = straight_session("s", 12)
+    location = registry.create("strategy", {"name": "location", "K": 3})
+    assert appearance_features(location, extractor, session, tmp_path) is None
+    assert extractor.builds == 0
+    appearance = registry.create("strategy", {"name": "location_appearance", "K": 3, "n_appearance": 2})
+    features = appearance_features(appearance, extractor, session, tmp_path)
+    assert features.shape[0] == 12 and features.dtype == np.float32
+    assert extractor.builds == 1
+
+
+def test_partition_stage_reports_sizes_and_stats():
+    strategy = get_registry().create("strategy", {"name": "location", "K": 4})
+    partition = partition_training(strategy, straight_session("s", 20).poses, None, seed=0)
+    assert partition.labels.shape == (20,) and partition.n_classes == 4
+    assert partition.class_sizes.sum() == 20
+    assert partition.stats["n_classes"] == 4
+
+
+def test_ground_truth_stage_labels_through_the_partition():
+    train = straight_session("train", 30).poses  # x = 0..29 m, heading 0
+    test = Poses(np.array([0, 1, 2], dtype=np.int64),
+                 np.array([[5.2, 0.0], [100.0, 0.0], [10.0, 0.0]]), np.array([0.0, 0.0, np.pi]))
+    gt = GroundTruthConfig()
+    match = match_test_images(train, test, gt)
+    assert match.tolist() == [5, -1, -1]  # too far; opposite heading
+    labels = np.repeat(np.arange(3), 10)
+    truth = label_test_images(match, labels)
+    assert truth.labels.tolist() == [0, -1, -1]
+    assert (truth.n_valid, truth.n_invalid) == (1, 2)
+    with pytest.raises(ValueError, match="gt.max_heading_deg"):
+        validate_gt_config(GroundTruthConfig(max_heading_deg=200))

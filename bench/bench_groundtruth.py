@@ -17,7 +17,11 @@ import time
 import numpy as np
 
 from vpcframe.geometry import heading_difference_deg
-from vpcframe.groundtruth import match_to_training
+from vpcframe.groundtruth import (
+    DISTANCE_TOLERANCE_M,
+    HEADING_TOLERANCE_DEG,
+    match_to_training,
+)
 from vpcframe.types import Poses
 
 
@@ -44,17 +48,18 @@ def random_drive(
 
 def brute_force(train: Poses, test: Poses, max_heading_deg: float, max_distance_m: float,
                 chunk: int = 512) -> np.ndarray:
-    """The rule, all pairs, vectorised over chunks of test images."""
+    """The rule, all pairs, vectorised over chunks of test images (same tolerances)."""
     out = np.full(len(test), -1, dtype=np.int64)
     for s in range(0, len(test), chunk):
         t = slice(s, s + chunk)
         d = test.xy[t, None, :] - train.xy[None, :, :]
         dist = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])
-        ok = heading_difference_deg(train.yaw[None, :], test.yaw[t, None]) <= max_heading_deg
+        hd = heading_difference_deg(train.yaw[None, :], test.yaw[t, None])
+        ok = hd <= max_heading_deg + HEADING_TOLERANCE_DEG
         dist = np.where(ok, dist, np.inf)
         best = np.argmin(dist, axis=1)
         best_d = dist[np.arange(len(best)), best]
-        out[t] = np.where(best_d <= max_distance_m, best, -1)
+        out[t] = np.where(best_d <= max_distance_m + DISTANCE_TOLERANCE_M, best, -1)
     return out
 
 

@@ -20,6 +20,7 @@ hydra:
     dir: ${paths.outputs}/multiruns/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
     subdir: ${hydra.job.num}
   job:
+    name: vpcframe
     chdir: false
   callbacks:
     mlflow_sweep:

@@ -174,7 +174,8 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
     if cfg.plots.enabled:
         from vpcframe.plots.evaluation import write_evaluation_plots
 
-        for png in write_evaluation_plots(job_dir / "plots", ctx, train, test, seed=seed):
+        for png in write_evaluation_plots(job_dir / "plots", ctx, train, test, seed=seed,
+                                          gallery_classes=cfg.plots.gallery_classes):
             artifacts.append((Path(png), "plots"))
     if run is not None:
         run.log_metrics(test_metrics)

@@ -1,4 +1,4 @@
-"""Builders shared by the evaluation tests (imported as ``evaluation_helpers`` via conftest's sys.path)."""
+"""Builders shared by the evaluation tests (importable thanks to conftest's sys.path)."""
 
 from __future__ import annotations
 

@@ -45,11 +45,15 @@ def test_medoids_are_exact_whatever_the_memory_block(block_elements):
 
 
 def test_medoid_ties_go_to_the_lowest_training_index_in_both_paths():
-    # Four corners of a square: every point has the same sum of distances.
-    xy = np.array([[1, 1], [0, 0], [1, 0], [0, 1]], dtype=float)
-    labels = np.zeros(4, dtype=int)
-    for block in (2, 100):  # row-blocked path (16 > 2) and batched path
-        assert class_medoids(xy, labels, block_elements=block).index.tolist() == [0]
+    # A robot standing still: every image of a class at the same place, so every sum is 0.
+    # Class 0 (4 images, batched path) and class 1 (40 images, cdist path) are interleaved.
+    labels = np.array([1, 0] * 4 + [1] * 36)
+    xy = np.where(labels[:, None] == 0, [[5.0, 5.0]], [[-3.0, 2.0]])
+    for block in (1, 1 << 22):
+        assert class_medoids(xy, labels, block_elements=block).index.tolist() == [1, 0]
+    # Four corners of a square (equal sums up to rounding): the first of them wins.
+    square = np.array([[1, 1], [0, 0], [1, 0], [0, 1]], dtype=float)
+    assert class_medoids(square, np.zeros(4, dtype=int)).index.tolist() == [0]
 
 
 def test_bad_inputs_are_rejected():

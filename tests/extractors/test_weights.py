@@ -108,6 +108,15 @@ def test_nested_and_dataparallel_checkpoints_are_accepted(tmp_path):
     assert torch.equal(got.conv1.weight, model.conv1.weight)
 
 
+def test_checkpoint_without_batchnorm_counters_loads(tmp_path):
+    model = _seeded(torchvision.models.resnet18, 8)
+    state = {k: v for k, v in model.state_dict().items() if not k.endswith("num_batches_tracked")}
+    path = tmp_path / "old.pth"
+    torch.save(state, path)
+    got = ResNet18Extractor(ResNetConfig(weights="path", weights_path=str(path))).build_descriptor_model()
+    assert torch.equal(got.bn1.running_var, model.bn1.running_var)
+
+
 def test_unreadable_file_is_a_weights_file_error(tmp_path):
     path = tmp_path / "junk.pth"
     path.write_bytes(b"not a checkpoint")

@@ -93,6 +93,8 @@ class PlotsConfig:
     """Pictures of the run (partition map, evaluation plots), written and logged."""
 
     enabled: bool = True
+    #: Number of classes shown in the class gallery (a seeded random sample).
+    gallery_classes: int = 16
 
 
 @dataclass

@@ -105,7 +105,8 @@ class ImageTransform:
         resample: Pillow filter used to resize (one of :data:`RESAMPLE_NAMES`); Pillow
             antialiases when it shrinks.
 
-    The image is resized to ``image_size × image_size`` as a whole (aspect ratio not kept).
+    The whole image is resized to ``image_size × image_size`` (the aspect ratio is not kept;
+    NCLT's 1616×1232 frames are squeezed, not cropped).
     """
 
     image_size: int
@@ -124,17 +125,21 @@ class ImageTransform:
             )
 
     def apply(self, rgb: np.ndarray) -> np.ndarray:
-        """``(H, W, 3)`` uint8 → ``(image_size, image_size, 3)`` uint8, rotated then resized."""
+        """``(H, W, 3)`` uint8 → ``(image_size, image_size, 3)`` uint8, upright.
+
+        The output is square, so resizing first and rotating the small result is the same
+        image as rotating first (up to rounding of the filter's passes) and much cheaper: a
+        1616×1232 frame is never copied in transposed order.
+        """
         from PIL import Image
 
+        size = int(self.image_size)
+        if rgb.shape[0] != size or rgb.shape[1] != size:
+            filt = getattr(Image.Resampling, self.resample.upper())
+            rgb = np.asarray(Image.fromarray(np.ascontiguousarray(rgb)).resize((size, size), filt))
         if self.rotate_cw:
             rgb = np.rot90(rgb, k=-(self.rotate_cw // 90))
-        size = int(self.image_size)
-        if rgb.shape[0] == size and rgb.shape[1] == size:
-            return np.ascontiguousarray(rgb)
-        filt = getattr(Image.Resampling, self.resample.upper())
-        im = Image.fromarray(np.ascontiguousarray(rgb))
-        return np.asarray(im.resize((size, size), filt))
+        return np.ascontiguousarray(rgb)
 
     def cache_key(self) -> dict[str, Any]:
         """JSON-able identity of the transform (part of the image cache key)."""

@@ -38,7 +38,7 @@ from vpcframe.data.params import (
 from vpcframe.data.poses import interpolate_poses, subsample_indices
 from vpcframe.data.session import build_session
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
-from vpcframe.types import Session, SessionPair
+from vpcframe.types import Poses, Session, SessionPair
 
 log = logging.getLogger(__name__)
 
@@ -77,6 +77,62 @@ class NCLTConfig(DatasetConfig):
         check_int("dataset.every_nth", self.every_nth, 1)
         self.min_distance_m = check_nonnegative_float("dataset.min_distance_m", self.min_distance_m)
         check_choice("dataset.on_bad_image", self.on_bad_image, BAD_IMAGE_POLICIES)
+
+
+@dataclass(frozen=True)
+class ImageSelection:
+    """The images of one session chosen for loading, before any decoding.
+
+    Attributes:
+        paths: the selected TIFFs, in time order.
+        poses: their interpolated poses (same order).
+        n_found: ``<utime>.tiff`` files in the camera folder.
+        n_outside_gt: files dropped for lying outside the ground-truth time range.
+        n_subsampled_out: files dropped by ``every_nth`` / ``min_distance_m``.
+        gt_rows_dropped_nan, gt_rows_dropped_duplicate: ground-truth rows cleaning removed.
+    """
+
+    paths: list[Path]
+    poses: Poses
+    n_found: int
+    n_outside_gt: int
+    n_subsampled_out: int
+    gt_rows_dropped_nan: int
+    gt_rows_dropped_duplicate: int
+
+
+def select_images(
+    root: Path, date: str, camera: int, every_nth: int = 1, min_distance_m: float = 0.0
+) -> ImageSelection:
+    """Steps 1–3 of loading (list, interpolate poses, subsample); reads no image.
+
+    Raises:
+        MissingDataError: a path of the layout is missing, or the camera folder has no image.
+        DataFormatError: malformed ground truth, or no image inside its time range.
+    """
+    root = Path(root)
+    nclt_layout.check_layout(root, date, camera)
+    utime, paths = nclt_layout.list_camera_images(root, date, camera)
+    gt_file = nclt_layout.groundtruth_path(root, date)
+    track = nclt_layout.read_groundtruth(gt_file)
+    inside, poses = interpolate_poses(track.poses, utime)
+    if len(poses) == 0:
+        raise DataFormatError(
+            f"none of the {len(utime)} images in {nclt_layout.camera_dir(root, date, camera)} "
+            f"falls inside the ground-truth time range of {gt_file} "
+            f"[{track.poses.utime[0]}, {track.poses.utime[-1]}]"
+        )
+    paths = [p for p, ok in zip(paths, inside) if ok]
+    keep = subsample_indices(poses, every_nth, min_distance_m)
+    return ImageSelection(
+        paths=[paths[i] for i in keep],
+        poses=poses.subset(keep),
+        n_found=len(utime),
+        n_outside_gt=int(np.count_nonzero(~inside)),
+        n_subsampled_out=len(poses) - len(keep),
+        gt_rows_dropped_nan=track.n_nan,
+        gt_rows_dropped_duplicate=track.n_duplicate,
+    )
 
 
 def load_nclt_session(
@@ -121,29 +177,15 @@ def load_nclt_session(
     min_distance_m = check_nonnegative_float("dataset.min_distance_m", min_distance_m)
     check_choice("dataset.on_bad_image", on_bad_image, BAD_IMAGE_POLICIES)
     root = Path(root)
-    nclt_layout.check_layout(root, date, camera)
-
-    utime, paths = nclt_layout.list_camera_images(root, date, camera)
-    gt_file = nclt_layout.groundtruth_path(root, date)
-    track = nclt_layout.read_groundtruth(gt_file)
-    inside, poses = interpolate_poses(track.poses, utime)
-    n_outside = int(np.count_nonzero(~inside))
-    if len(poses) == 0:
-        raise DataFormatError(
-            f"none of the {len(utime)} images in {nclt_layout.camera_dir(root, date, camera)} "
-            f"falls inside the ground-truth time range of {gt_file} "
-            f"[{track.poses.utime[0]}, {track.poses.utime[-1]}]"
-        )
-    paths = [p for p, ok in zip(paths, inside) if ok]
-    keep = subsample_indices(poses, every_nth, min_distance_m)
-    poses, paths = poses.subset(keep), [paths[i] for i in keep]
+    sel = select_images(root, date, camera, every_nth, min_distance_m)
 
     cached = image_cache.load_or_build(
-        paths, transform, cache_dir, label=f"nclt-{date}-cam{camera}", on_bad_image=on_bad_image
+        sel.paths, transform, cache_dir, label=f"nclt-{date}-cam{camera}",
+        on_bad_image=on_bad_image,
     )
     if len(cached.kept) == 0:
         raise DataFormatError(
-            f"none of the {len(paths)} selected images in "
+            f"none of the {len(sel.paths)} selected images in "
             f"{nclt_layout.camera_dir(root, date, camera)} could be decoded "
             f"(first: {cached.bad[0] if cached.bad else '?'})"
         )
@@ -152,23 +194,23 @@ def load_nclt_session(
         "root": str(root),
         "date": date,
         "camera": camera,
-        "n_images_found": len(utime),
-        "n_outside_gt": n_outside,
-        "n_subsampled_out": int(inside.sum()) - len(keep),
+        "n_images_found": sel.n_found,
+        "n_outside_gt": sel.n_outside_gt,
+        "n_subsampled_out": sel.n_subsampled_out,
         "n_bad_images": len(cached.bad),
         "bad_images": [Path(b).name for b in cached.bad[:MAX_LISTED_BAD]],
         "n_images": len(cached.kept),
         "n_decoded": cached.n_decoded,
-        "gt_rows_dropped_nan": track.n_nan,
-        "gt_rows_dropped_duplicate": track.n_duplicate,
+        "gt_rows_dropped_nan": sel.gt_rows_dropped_nan,
+        "gt_rows_dropped_duplicate": sel.gt_rows_dropped_duplicate,
         "image_cache": str(cached.path),
     }
     log.info(
         "NCLT %s Cam%d: %d images (%d found, %d outside ground truth, %d subsampled out, "
-        "%d undecodable)", date, camera, info["n_images"], info["n_images_found"], n_outside,
-        info["n_subsampled_out"], info["n_bad_images"],
+        "%d undecodable)", date, camera, info["n_images"], sel.n_found, sel.n_outside_gt,
+        sel.n_subsampled_out, info["n_bad_images"],
     )
-    return build_session("nclt", date, poses, cached, info)
+    return build_session("nclt", date, sel.poses, cached, info)
 
 
 class NCLTDataset(Dataset):

@@ -6,6 +6,7 @@ Each raises :class:`ValueError` naming the parameter (``dataset.camera``) and wh
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from typing import Any
 
@@ -14,7 +15,7 @@ BAD_IMAGE_POLICIES = ("skip", "error")
 
 def check_int(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
     """``value`` as an int in ``[low, high]`` (bounds optional); bools are refused."""
-    ok = isinstance(value, int) and not isinstance(value, bool)
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
     if ok and low is not None and value < low:
         ok = False
     if ok and high is not None and value > high:
@@ -32,8 +33,8 @@ def check_int(name: str, value: Any, low: int | None = None, high: int | None = 
 
 def check_nonnegative_float(name: str, value: Any) -> float:
     """``value`` as a finite float ``>= 0``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value < 0:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) \
+            or not math.isfinite(value) or value < 0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return float(value)
 

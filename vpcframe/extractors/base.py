@@ -157,8 +157,9 @@ class BaseExtractor(Extractor):
 
     def fingerprint(self) -> dict[str, Any]:
         """Identity of weights, preprocessing and descriptor options (the feature-cache key)."""
+        # The class, not the entry-point name, identifies the code: an extractor built by hand
+        # and one built by the registry share cache entries.
         return {
-            "extractor": self.plugin_name,
             "class": f"{type(self).__module__}.{type(self).__qualname__}",
             "code_version": DESCRIPTOR_CODE_VERSION,
             "descriptor_dim": self.descriptor_dim,

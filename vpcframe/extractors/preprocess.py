@@ -54,13 +54,14 @@ def normalize_images(
         ``(B, 3, size, size)`` float32 contiguous tensor ``(images / 255 - mean) / std``.
     """
     batch = as_uint8_batch(images)
-    x = batch.permute(0, 3, 1, 2).to(torch.float32)
+    # One pass to a contiguous float copy, then in-place scale and shift on that copy.
+    x = batch.permute(0, 3, 1, 2).to(torch.float32, memory_format=torch.contiguous_format)
     if x.shape[-2:] != (size, size):
         x = F.interpolate(x, size=(size, size), mode="bilinear", antialias=True, align_corners=False)
     mean_t = torch.tensor(mean, dtype=torch.float32, device=x.device).view(1, 3, 1, 1)
     std_t = torch.tensor(std, dtype=torch.float32, device=x.device).view(1, 3, 1, 1)
-    # (x / 255 - mean) / std, folded into one subtraction and one division on the batch.
-    return ((x - mean_t * 255.0) / (std_t * 255.0)).contiguous()
+    # (x / 255 - mean) / std  ==  x * (1 / (255 std)) + (-mean / std)
+    return x.mul_(1.0 / (255.0 * std_t)).add_(-mean_t / std_t)
 
 
 def denormalize_images(

@@ -134,17 +134,23 @@ def apply_state_dict(
 
     Every parameter/buffer of ``model`` must be in ``state`` with the same shape, except names
     starting with one of ``optional_prefixes`` (e.g. the ImageNet classifier head, which a
-    backbone-only checkpoint may lack); ``state`` must hold no other names.
+    backbone-only checkpoint may lack) and BatchNorm ``num_batches_tracked`` counters;
+    ``state`` must hold no other names.
 
     Returns:
-        The optional names that ``state`` lacked (left at their initial values).
+        The names under ``optional_prefixes`` that ``state`` lacked (left at their initial
+        values).
 
     Raises:
         WeightsMismatchError: listing missing, unexpected and mis-shaped names.
     """
     expected = model.state_dict()
     missing = [k for k in expected if k not in state]
-    missing_required = [k for k in missing if not k.startswith(optional_prefixes)]
+    # BatchNorm's step counter is absent from older checkpoints and unused in eval/fine-tuning.
+    missing_required = [
+        k for k in missing
+        if not k.startswith(optional_prefixes) and not k.endswith("num_batches_tracked")
+    ]
     unexpected = [k for k in state if k not in expected]
     misshaped = [
         f"{k} {tuple(state[k].shape)} vs {tuple(expected[k].shape)}"
@@ -162,8 +168,8 @@ def apply_state_dict(
         raise WeightsMismatchError(
             f"{source} does not fit {type(model).__name__}: " + "; ".join(parts)
         )
-    model.load_state_dict({k: v for k, v in state.items()}, strict=False)
-    return missing
+    model.load_state_dict(dict(state), strict=False)
+    return [k for k in missing if k.startswith(optional_prefixes)]
 
 
 def hub_checkpoint_dir() -> Path:
@@ -191,7 +197,10 @@ def torchvision_state_dict(weights: Any, *, download: bool) -> dict[str, torch.T
     name = torchvision_file_name(weights)
     cached = hub_checkpoint_dir() / name
     if cached.is_file():
-        return load_state_dict_file(cached, what=f"cached torchvision weights {name}")
+        try:
+            return load_state_dict_file(cached, what=f"cached torchvision weights {name}")
+        except WeightsFileError as exc:
+            raise WeightsFileError(f"{exc}; delete or replace that file (it may be a broken download)") from None
     reason = "downloads are disabled (extractor.download=false)"
     if download:
         try:

@@ -79,7 +79,7 @@ def entry_paths(cache_dir: Path, key: str) -> tuple[Path, Path, Path]:
 
 
 def _sha256_array(array: np.ndarray) -> str:
-    return hashlib.sha256(memoryview(np.ascontiguousarray(array)).cast("B")).hexdigest()
+    return hashlib.sha256(np.ascontiguousarray(array).reshape(-1).view(np.uint8)).hexdigest()
 
 
 def _read_entry(
@@ -176,9 +176,11 @@ def compute_descriptors(
     shape = (len(session), int(extractor.descriptor_dim))
     npy, manifest, lock_path = entry_paths(Path(cache_dir), key)
 
+    label = getattr(extractor.config, "name", "") or type(extractor).__name__
+
     array, _ = _read_entry(npy, manifest, inputs, shape)  # fast path, no lock
     if array is not None:
-        log.info("features of %s (%s) read from cache %s", session.name, extractor.config.name, npy)
+        log.info("%s features of %s read from cache %s", label, session.name, npy)
         return array
 
     npy.parent.mkdir(parents=True, exist_ok=True)
@@ -189,16 +191,16 @@ def compute_descriptors(
             return array
         if problem is not None:
             warnings.warn(
-                f"feature cache entry {key} is broken ({problem}); recomputing it",
+                f"feature cache entry {npy.parent / key}.* is broken ({problem}); recomputing it",
                 FeatureCacheWarning,
                 stacklevel=2,
             )
-        log.info("computing %s features of %s (%d images)", extractor.config.name, session.name, shape[0])
+        log.info("computing %s features of %s (%d images)", label, session.name, shape[0])
         t0 = time.perf_counter()
         array = extract_descriptors(
             extractor, session.images, batch_size=batch_size, num_workers=num_workers,
             progress=progress, device=device,
-            desc=f"features {extractor.config.name or type(extractor).__name__} {session.name}",
+            desc=f"{label} features {session.name}",
         )
         _write_entry(npy, manifest, key, inputs, session, array, time.perf_counter() - t0)
     return array

@@ -13,7 +13,7 @@ from typing import Any, Callable, TypeVar
 import numpy as np
 
 from vpcframe.metrics.medoids import ClassMedoids, class_medoids
-from vpcframe.metrics.ranking import gt_ranks
+from vpcframe.metrics.ranking import clamp_topk, gt_ranks, top_classes
 from vpcframe.plugins.contracts import EvalContext
 
 #: Key in ``EvalContext.extra`` of the dict that memoizes derived arrays.
@@ -88,6 +88,19 @@ def context_gt_ranks(ctx: EvalContext) -> np.ndarray:
     ``-1`` for invalid images (see :func:`vpcframe.metrics.ranking.gt_ranks` for ties)."""
     check_context(ctx)
     return memoized(ctx, "gt_ranks", lambda: gt_ranks(ctx.logits, ctx.gt_labels))
+
+
+def context_top_classes(ctx: EvalContext, k: int) -> np.ndarray:
+    """``(M, min(k, C))`` int64 best classes of every test image, best first (ties as in
+    :func:`vpcframe.metrics.ranking.top_classes`). The widest table computed so far serves
+    every smaller ``k``: the first j columns of the top-k are the top-j."""
+    check_context(ctx)
+    k = clamp_topk(k, ctx.logits.shape[1])
+    cached = _cache(ctx)
+    top = cached.get("top_classes")
+    if top is None or top.shape[1] < k:
+        top = cached["top_classes"] = top_classes(ctx.logits, k)
+    return top[:, :k]
 
 
 def context_medoids(ctx: EvalContext) -> ClassMedoids:

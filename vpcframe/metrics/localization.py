@@ -27,8 +27,7 @@ from typing import List
 
 import numpy as np
 
-from vpcframe.metrics.context import check_context, context_medoids
-from vpcframe.metrics.ranking import top_classes
+from vpcframe.metrics.context import context_medoids, context_top_classes
 from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig
 
 
@@ -48,18 +47,20 @@ class LocalizationConfig(MetricConfig):
         values = list(self.thresholds_m)
         if (
             not values
-            or any(
-                isinstance(t, bool) or not isinstance(t, numbers.Real) or not math.isfinite(t) or t <= 0
-                for t in values
-            )
+            or not all(_is_real(t) and math.isfinite(t) and t > 0 for t in values)
             or len({float(t) for t in values}) != len(values)
         ):
             raise ValueError(
                 f"{prefix}.thresholds_m must be a non-empty list of distinct finite numbers > 0 "
                 f"(metres), got {self.thresholds_m!r}"
             )
-        if isinstance(self.best_of, bool) or not isinstance(self.best_of, numbers.Integral) or self.best_of < 1:
-            raise ValueError(f"{prefix}.best_of must be an integer >= 1, got {self.best_of!r}")
+        best_of = self.best_of
+        if isinstance(best_of, bool) or not isinstance(best_of, numbers.Integral) or best_of < 1:
+            raise ValueError(f"{prefix}.best_of must be an integer >= 1, got {best_of!r}")
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def threshold_key(threshold_m: float) -> str:
@@ -73,12 +74,17 @@ def localization_errors(ctx: EvalContext, best_of: int = 1) -> np.ndarray:
     ``best_of=1``: distance from the predicted class's medoid to the true position;
     ``best_of=X``: the smallest such distance over the X best classes (clamped to C).
     """
-    check_context(ctx)
+    return candidate_errors(ctx, best_of).min(axis=1)
+
+
+def candidate_errors(ctx: EvalContext, k: int) -> np.ndarray:
+    """``(|V|, min(k, C))`` float64 metres: for each valid test image, the distance from the
+    medoid of each of its ``k`` best classes (best first) to its true position."""
     valid = ctx.valid
-    medoid_xy = context_medoids(ctx).xy
-    predicted = top_classes(ctx.logits[valid], best_of)  # (|V|, X)
-    offsets = medoid_xy[predicted] - np.asarray(ctx.test_xy, dtype=np.float64)[valid][:, None, :]
-    return np.hypot(offsets[..., 0], offsets[..., 1]).min(axis=1)
+    predicted = context_top_classes(ctx, k)[valid]
+    true_xy = np.asarray(ctx.test_xy, dtype=np.float64)[valid][:, None, :]
+    offsets = context_medoids(ctx).xy[predicted] - true_xy
+    return np.hypot(offsets[..., 0], offsets[..., 1])
 
 
 def error_summary(errors: np.ndarray, thresholds_m: List[float], prefix: str) -> dict[str, float]:
@@ -104,6 +110,7 @@ class LocalizationError(Metric):
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         thresholds = list(self.config.thresholds_m)
         best_of = self.config.best_of
-        out = error_summary(localization_errors(ctx, 1), thresholds, "loc_")
-        out.update(error_summary(localization_errors(ctx, best_of), thresholds, f"loc_top{best_of}_"))
+        errors = candidate_errors(ctx, best_of)
+        out = error_summary(errors[:, 0], thresholds, "loc_")
+        out.update(error_summary(errors.min(axis=1), thresholds, f"loc_top{best_of}_"))
         return out

@@ -2,9 +2,11 @@
 
 The medoid of a class is the position of one of its training images: the one whose sum of
 Euclidean distances to the class's other images is smallest (ties: the lowest training index).
-Classes are processed in batches of similar size, padded to a ``(B, n, n)`` distance block;
-a class too big for one block (``n² > block_elements``) is processed alone, a block of rows at
-a time. Either way the result is exact and memory stays around ``3 × block_elements × 8`` bytes.
+Small classes (up to 32 images) are processed together, padded to a ``(B, n, n)`` distance
+array of at most ``block_elements`` entries; every bigger class alone with
+``scipy.spatial.distance.cdist``, ``block_elements // n`` rows at a time. Either way the result
+is exact and memory stays around ``3 × max(block_elements, 32²) × 8`` bytes, whatever the
+class sizes.
 """
 
 from __future__ import annotations
@@ -12,10 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.distance import cdist
 from tqdm.auto import tqdm
 
 #: Distances computed at once; 2**22 float64 values is 32 MiB per temporary array.
 DEFAULT_BLOCK_ELEMENTS = 1 << 22
+#: Classes up to this size are done together, padded into one ``(B, n, n)`` array (a Python
+#: loop over thousands of tiny classes would dominate); bigger ones one by one with ``cdist``.
+_BATCH_MAX_SIZE = 32
 #: Show a progress bar when the total number of pairwise distances exceeds this.
 _PROGRESS_MIN_PAIRS = 1 << 28
 
@@ -67,29 +73,23 @@ def class_medoids(
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
 
     index = np.full(c, -1, dtype=np.int64)
-    by_size = [k for k in np.argsort(sizes, kind="stable") if sizes[k] > 0]
-    total_pairs = int(np.sum(sizes.astype(np.float64) ** 2))
+    by_size = np.argsort(sizes, kind="stable")
+    small = by_size[(sizes[by_size] > 0) & (sizes[by_size] <= _BATCH_MAX_SIZE)]
+    large = by_size[sizes[by_size] > _BATCH_MAX_SIZE]
+    per_batch = max(1, block_elements // _BATCH_MAX_SIZE**2)
+    total_pairs = float(np.sum(sizes.astype(np.float64) ** 2))
     bar = tqdm(
-        total=len(by_size), desc="class medoids", unit="class",
+        total=len(small) + len(large), desc="class medoids", unit="class",
         disable=not progress or total_pairs < _PROGRESS_MIN_PAIRS,
     )
-    i = 0
-    while i < len(by_size):
-        n = int(sizes[by_size[i]])
-        if n * n > block_elements:
-            members = order[starts[by_size[i]] : starts[by_size[i]] + n]
-            index[by_size[i]] = members[_medoid_rows_blocked(xy[members], block_elements)]
-            i += 1
-            bar.update(1)
-            continue
-        # A batch of classes whose largest (the last, sizes ascending) fits with the others.
-        j = i + 1
-        while j < len(by_size) and (j - i + 1) * int(sizes[by_size[j]]) ** 2 <= block_elements:
-            j += 1
-        batch = np.asarray(by_size[i:j])
+    for start in range(0, len(small), per_batch):
+        batch = small[start : start + per_batch]
         index[batch] = _medoids_batched(xy, order, starts[batch], sizes[batch])
         bar.update(len(batch))
-        i = j
+    for label in large:
+        members = order[starts[label] : starts[label] + sizes[label]]
+        index[label] = members[_medoid_blocked(xy[members], block_elements)]
+        bar.update(1)
     bar.close()
 
     medoid_xy = np.full((c, 2), np.nan)
@@ -117,14 +117,11 @@ def _medoids_batched(
     return members[np.arange(len(members)), best]
 
 
-def _medoid_rows_blocked(pts: np.ndarray, block_elements: int) -> int:
-    """Position (in ``pts``) of the medoid of one big class, ``block_elements // n`` rows at a time."""
+def _medoid_blocked(pts: np.ndarray, block_elements: int) -> int:
+    """Position (in ``pts``) of the medoid of one class, ``block_elements // n`` rows at a time."""
     n = len(pts)
     step = max(1, block_elements // n)
     sums = np.empty(n)
     for start in range(0, n, step):
-        rows = pts[start : start + step]
-        sums[start : start + step] = np.hypot(
-            rows[:, None, 0] - pts[None, :, 0], rows[:, None, 1] - pts[None, :, 1]
-        ).sum(axis=1)
+        sums[start : start + step] = cdist(pts[start : start + step], pts).sum(axis=1)
     return int(np.argmin(sums))

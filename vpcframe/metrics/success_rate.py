@@ -32,7 +32,9 @@ def validate_topk(topk: List[int], param: str) -> None:
         or any(isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < 1 for x in values)
         or len(set(values)) != len(values)
     ):
-        raise ValueError(f"{param} must be a non-empty list of distinct integers >= 1, got {topk!r}")
+        raise ValueError(
+            f"{param} must be a non-empty list of distinct integers >= 1, got {topk!r}"
+        )
 
 
 @dataclass

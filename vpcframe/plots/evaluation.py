@@ -146,6 +146,7 @@ def plot_localization_errors(
         ax.set_xlabel("error: predicted class medoid → true position [m]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=9, loc="upper left")
-    left.text(0.98, 0.98, f"errors < {_MIN_PLOTTED_ERROR_M:g} m\ndrawn at {_MIN_PLOTTED_ERROR_M:g} m",
-              transform=left.transAxes, ha="right", va="top", fontsize=7, color="grey")
+    floor = f"{_MIN_PLOTTED_ERROR_M:g} m"
+    left.text(0.98, 0.98, f"errors < {floor}\ndrawn at {floor}", transform=left.transAxes,
+              ha="right", va="top", fontsize=7, color="grey")
     return save(fig, path)

@@ -18,9 +18,11 @@ INVALID = "#9e9e9e"
 TRAIN_TRACK = "#b0c4de"
 
 
-def new_figure(width_in: float, height_in: float) -> Figure:
-    """A figure drawn by the Agg canvas (``savefig`` works without pyplot)."""
-    return Figure(figsize=(width_in, height_in), layout="constrained")
+def new_figure(width_in: float, height_in: float, layout: str | None = "constrained") -> Figure:
+    """A figure drawn by the Agg canvas (``savefig`` works without pyplot). ``layout=None``
+    for grids of many image tiles, where the constrained layout is slow: place them with
+    ``fig.subplots_adjust``."""
+    return Figure(figsize=(width_in, height_in), layout=layout)
 
 
 def save(fig: Figure, path: Path) -> Path:

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-from vpcframe.metrics.context import context_medoids
-from vpcframe.metrics.ranking import top_classes
+from vpcframe.metrics.context import context_medoids, context_top_classes
 from vpcframe.plots.figure import CORRECT, INVALID, WRONG, message, new_figure, save
 from vpcframe.plugins.contracts import EvalContext
 from vpcframe.types import Session
@@ -23,6 +23,8 @@ from vpcframe.types import Session
 _TILE_IN = 1.55
 #: Narrowest figure, so that titles fit.
 _MIN_WIDTH_IN = 6.0
+#: Height of the band above the tiles (figure title and the first row's tile titles), inches.
+_TITLE_IN = 0.75
 
 
 def plot_class_gallery(
@@ -39,14 +41,14 @@ def plot_class_gallery(
     chosen = np.sort(rng.choice(present, size=min(n_classes, len(present)), replace=False))
     cols = _grid_columns(len(chosen))
     rows = max(1, math.ceil(len(chosen) / cols))
-    fig = new_figure(max(cols * _TILE_IN, _MIN_WIDTH_IN), rows * _TILE_IN * 1.1 + 0.5)
-    fig.suptitle(
-        f"{len(chosen)} of {len(present)} classes: the training image at each class medoid",
-        fontsize=11,
+    fig, axes = _tile_grid(
+        rows, cols, f"{len(chosen)} of {len(present)} classes: the training image at each "
+        f"class medoid",
     )
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    axes = axes.ravel()
     for ax, label in zip(axes, chosen):
-        _tile(ax, train.images[medoids.index[label]], f"class {label}\n{ctx.class_sizes[label]} img")
+        title = f"class {label}\n{ctx.class_sizes[label]} img"
+        _tile(ax, train.images[medoids.index[label]], title)
     for ax in axes[len(chosen) :]:
         ax.set_axis_off()
     return save(fig, path)
@@ -65,18 +67,16 @@ def plot_top5_examples(
     cols = k + 2
     rng = np.random.default_rng(seed)
     queries = np.sort(rng.choice(valid, size=min(n_queries, len(valid)), replace=False))
-    rows = max(1, len(queries))
-    fig = new_figure(max(cols * _TILE_IN, _MIN_WIDTH_IN), rows * _TILE_IN * 1.15 + 0.5)
     if len(queries) == 0:
+        fig = new_figure(_MIN_WIDTH_IN, 2.0)
         message(fig.subplots(), "no valid test image")
         return save(fig, path)
-    fig.suptitle(
+    fig, axes = _tile_grid(
+        len(queries), cols,
         f"Test images and their top-{k} predicted classes (green: the ground-truth class)",
-        fontsize=11,
     )
     medoid_index = context_medoids(ctx).index
-    best = top_classes(ctx.logits[queries], k)
-    axes = fig.subplots(rows, cols, squeeze=False)
+    best = context_top_classes(ctx, k)[queries]
     for row, (n, predicted) in enumerate(zip(queries, best)):
         gt = int(ctx.gt_labels[n])
         _tile(axes[row, 0], test.images[n], f"test #{n}")
@@ -86,6 +86,18 @@ def plot_top5_examples(
                   frame=colour)
         _tile(axes[row, -1], train.images[medoid_index[gt]], f"truth: class {gt}", frame=INVALID)
     return save(fig, path)
+
+
+def _tile_grid(rows: int, cols: int, title: str) -> tuple[Figure, np.ndarray]:
+    """A titled figure with a ``(rows, cols)`` array of tile axes, placed by hand (fast)."""
+    width = max(cols * _TILE_IN, _MIN_WIDTH_IN)
+    height = rows * _TILE_IN * 1.18 + _TITLE_IN
+    fig = new_figure(width, height, layout=None)
+    fig.suptitle(title, fontsize=11, y=1 - 0.08 / height, va="top")
+    axes = fig.subplots(rows, cols, squeeze=False)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - _TITLE_IN / height,
+                        wspace=0.08, hspace=0.3)
+    return fig, axes
 
 
 def _grid_columns(n: int) -> int:

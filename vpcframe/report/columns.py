@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Sequence
 
 from vpcframe.tracking import names
 
@@ -20,6 +20,11 @@ def fixed(digits: int, unit: str = "") -> Callable[[float], str]:
     return lambda value: f"{value:.{digits}f}{unit}"
 
 
+def count(value: float) -> str:
+    """A count, or a mean of counts: ``728``, ``9.5``."""
+    return f"{value:.0f}" if float(value).is_integer() else f"{value:.1f}"
+
+
 @dataclass(frozen=True)
 class Identity:
     """A column that identifies a run, read from an MLflow param."""
@@ -32,12 +37,14 @@ class Identity:
 
 @dataclass(frozen=True)
 class MetricColumn:
-    """A metric column: ``key`` in the tables, ``metric`` the MLflow key, ``fmt`` the writer."""
+    """A metric column: ``key`` in the tables, ``header`` its short table header, ``metric``
+    the MLflow key, ``fmt`` the writer of one value, ``label`` the axis label of its plots."""
 
     key: str
     header: str
     metric: str
     fmt: Callable[[float], str]
+    label: str
     #: Values are shares in [0, 1] (plotted as percentages).
     share: bool = False
 
@@ -50,18 +57,21 @@ IDENTITIES: tuple[Identity, ...] = (
     Identity("dataset", "dataset", "dataset.name"),
 )
 
+P, T = names.PARTITION_PREFIX, names.TEST_PREFIX
 #: The paper's Table 1 (#Class, top-5 SR, top-1 NSR, Loss), then the extra columns.
 METRICS: tuple[MetricColumn, ...] = (
-    MetricColumn("n_classes", "#Class", f"{names.PARTITION_PREFIX}n_classes", fixed(0)),
-    MetricColumn("sr_top5", "top-5 SR", f"{names.TEST_PREFIX}sr_top5", percent(1), share=True),
-    MetricColumn("nsr_top1", "top-1 NSR", f"{names.TEST_PREFIX}nsr_top1", percent(3), share=True),
-    MetricColumn("loss", "Loss", f"{names.TEST_PREFIX}loss", fixed(2)),
-    MetricColumn("sr_top1", "top-1 SR", f"{names.TEST_PREFIX}sr_top1", percent(1), share=True),
-    MetricColumn("loc_median_m", "loc. median", f"{names.TEST_PREFIX}loc_median_m", fixed(1, " m")),
-    MetricColumn(
-        "loc_within_18m", "loc. ≤ 18 m", f"{names.TEST_PREFIX}loc_within_18m", percent(1),
-        share=True,
-    ),
+    MetricColumn("n_classes", "#Class", f"{P}n_classes", count, "number of classes"),
+    MetricColumn("sr_top5", "top-5 SR", f"{T}sr_top5", percent(1), "top-5 success rate [%]",
+                 share=True),
+    MetricColumn("nsr_top1", "top-1 NSR", f"{T}nsr_top1", percent(3),
+                 "top-1 normalized success rate [%]", share=True),
+    MetricColumn("loss", "Loss", f"{T}loss", fixed(2), "test cross-entropy [nats]"),
+    MetricColumn("sr_top1", "top-1 SR", f"{T}sr_top1", percent(1), "top-1 success rate [%]",
+                 share=True),
+    MetricColumn("loc_median_m", "loc. median", f"{T}loc_median_m", fixed(1, " m"),
+                 "median localization error [m]"),
+    MetricColumn("loc_within_18m", "loc. ≤ 18 m", f"{T}loc_within_18m", percent(1),
+                 "localized within 18 m [%]", share=True),
 )
 
 METRIC_BY_KEY = {column.key: column for column in METRICS}
@@ -69,6 +79,15 @@ IDENTITY_BY_KEY = {identity.key: identity for identity in IDENTITIES}
 
 #: Keys a table may be grouped by (``--group-by``).
 GROUP_KEYS = ("strategy", "K", "extractor", "dataset")
+
+
+def check_group_keys(keys: Sequence[str], param: str = "group_by") -> None:
+    """Raise :class:`ValueError` naming ``param`` unless every key is in :data:`GROUP_KEYS`."""
+    unknown = [key for key in keys if key not in GROUP_KEYS]
+    if unknown:
+        raise ValueError(
+            f"{param} must be a list of {', '.join(GROUP_KEYS)}, got unknown {unknown}"
+        )
 
 #: The paper's strategies first, in its order; any other strategy follows alphabetically.
 STRATEGY_ORDER = ("time", "location", "time_appearance", "location_appearance")

@@ -35,11 +35,9 @@ def write_report_plots(out_dir: Path, runs: pd.DataFrame) -> list[Path]:
     return paths
 
 
-def _scale(metric: MetricColumn) -> tuple[float, str]:
-    """Factor and axis label of a metric (shares are drawn as percentages)."""
-    if metric.share:
-        return 100.0, f"{metric.header} [%]"
-    return 1.0, metric.header
+def _scale(metric: MetricColumn) -> float:
+    """Factor of a metric on its plot axis (shares are drawn as percentages)."""
+    return 100.0 if metric.share else 1.0
 
 
 def _strategies(runs: pd.DataFrame) -> list[str]:
@@ -48,7 +46,7 @@ def _strategies(runs: pd.DataFrame) -> list[str]:
 
 def plot_bars(path: Path, runs: pd.DataFrame, metric: MetricColumn) -> Path:
     """Bar chart of ``metric`` by strategy (and by K, side by side, when K varies)."""
-    factor, label = _scale(metric)
+    factor = _scale(metric)
     strategies = _strategies(runs)
     ks = sorted(runs["K"].dropna().unique())
     hues: list[float | None] = list(ks) if len(ks) > 1 else [None]
@@ -71,7 +69,7 @@ def plot_bars(path: Path, runs: pd.DataFrame, metric: MetricColumn) -> Path:
                    capsize=3, label=legend)
             ax.scatter(np.full(len(values), x), values, s=12, color="black", zorder=3)
     ax.set_xticks(range(len(strategies)), strategies, rotation=15 if len(strategies) > 3 else 0)
-    ax.set_ylabel(label)
+    ax.set_ylabel(metric.label)
     ax.set_title(f"{metric.header} by strategy (bar: mean, line: std, dots: runs)", fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     if hues != [None]:
@@ -95,7 +93,7 @@ def _hue_label(hue: float | None) -> str | None:
 
 def plot_vs_k(path: Path, runs: pd.DataFrame, metric: MetricColumn) -> Path:
     """``metric`` against K, one line per strategy (mean over seeds, std as error bars)."""
-    factor, label = _scale(metric)
+    factor = _scale(metric)
     data = runs.dropna(subset=["K", metric.key])
     fig = new_figure(6.5, 4.5)
     ax = fig.subplots()
@@ -108,8 +106,8 @@ def plot_vs_k(path: Path, runs: pd.DataFrame, metric: MetricColumn) -> Path:
     if ks.min() > 0 and ks.max() / ks.min() >= 10:
         ax.set_xscale("log")
     ax.set_xlabel("K (requested number of classes)")
-    ax.set_ylabel(label)
+    ax.set_ylabel(metric.label)
     ax.set_title(f"{metric.header} against K (mean ± std over seeds)", fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(title="strategy", fontsize=8)
+    ax.legend(title="strategy", fontsize=8, loc="best")
     return save(fig, path)

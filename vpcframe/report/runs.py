@@ -11,7 +11,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
-from urllib.parse import unquote, urlparse
+from urllib.parse import unquote
 
 import numpy as np
 import pandas as pd
@@ -60,10 +60,10 @@ def default_tracking_uri() -> str:
 def open_client(tracking_uri: str) -> MlflowClient:
     """A client of ``tracking_uri``. A ``sqlite:///`` URI must name an existing file: opening a
     missing one would silently create an empty database."""
-    parsed = urlparse(tracking_uri)
-    if parsed.scheme == "sqlite":
-        path = Path(unquote(parsed.path))
-        if str(path) not in ("", "/:memory:") and not path.is_file():
+    prefix = "sqlite:///"
+    if tracking_uri.startswith(prefix):
+        path = Path(unquote(tracking_uri[len(prefix) :].split("?", 1)[0]))
+        if str(path) not in ("", ".", ":memory:") and not path.is_file():
             raise ReportError(
                 f"no MLflow database at {path} (from tracking URI {tracking_uri!r}); run an "
                 f"experiment first, or pass --tracking-uri / set MLFLOW_TRACKING_URI"

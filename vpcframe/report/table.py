@@ -18,6 +18,7 @@ from vpcframe.report.columns import (
     IDENTITY_BY_KEY,
     METRICS,
     MISSING,
+    check_group_keys,
     format_mean_std,
     format_value,
     strategy_sort_key,
@@ -25,6 +26,8 @@ from vpcframe.report.columns import (
 
 #: Identity columns a table is sorted by, in this order.
 _SORT_KEYS = ("strategy", "K", "extractor", "dataset", "seed")
+#: Headers of the text (left-aligned) columns of the display tables.
+TEXT_HEADERS = ("Strategy", "extractor", "dataset", "run", "seeds")
 #: Columns that become group keys whenever they vary among the runs.
 _ALWAYS_SEPARATE = ("K", "extractor", "dataset")
 
@@ -37,11 +40,12 @@ def varying(runs: pd.DataFrame, keys: Sequence[str]) -> list[str]:
 def sort_runs(table: pd.DataFrame) -> pd.DataFrame:
     """``table`` sorted by strategy (paper order), K, extractor, dataset and seed."""
     keys = [key for key in _SORT_KEYS if key in table.columns]
-    rank = table["strategy"].map(lambda name: strategy_sort_key(str(name))[0])
-    order = table.assign(_strategy_rank=rank).sort_values(
-        ["_strategy_rank", *keys], kind="stable", na_position="last"
-    )
-    return table.loc[order.index].reset_index(drop=True)
+    if "strategy" in table.columns:
+        rank = table["strategy"].map(lambda name: strategy_sort_key(str(name))[0])
+        table = table.assign(_strategy_rank=rank)
+        keys.insert(0, "_strategy_rank")
+    ordered = table.sort_values(keys, kind="stable", na_position="last")
+    return ordered.drop(columns="_strategy_rank", errors="ignore").reset_index(drop=True)
 
 
 def run_table(runs: pd.DataFrame) -> pd.DataFrame:
@@ -53,9 +57,7 @@ def run_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 def group_keys(runs: pd.DataFrame, requested: Sequence[str]) -> list[str]:
     """``requested`` plus each of K / extractor / dataset that varies among ``runs``."""
-    unknown = [key for key in requested if key not in GROUP_KEYS]
-    if unknown:
-        raise ValueError(f"group_by keys must be among {', '.join(GROUP_KEYS)}, got {unknown}")
+    check_group_keys(requested)
     keys = list(dict.fromkeys(requested))
     keys += [key for key in varying(runs, _ALWAYS_SEPARATE) if key not in keys]
     return [key for key in GROUP_KEYS if key in keys]

@@ -139,7 +139,7 @@ class _AppearanceIntervalStrategy(PartitionStrategy):
             algorithm = choose_algorithm(cfg.kmeans, n, cfg.minibatch_above)
             clusters = kmeans_labels(
                 x.values,
-                min(cfg.n_appearance, n),
+                cfg.n_appearance,
                 seed,
                 algorithm=algorithm,
                 n_init=cfg.n_init,

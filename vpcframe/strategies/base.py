@@ -149,13 +149,13 @@ class PartitionStrategy(Strategy):
         n = len(poses)
         if n < 1:
             raise ValueError("a partition needs at least one training image, got 0")
+        if not _is_int(seed):
+            raise ValueError(f"seed must be an integer, got {seed!r}")
+        self.check_inputs(n)
         if not (np.all(np.isfinite(poses.xy)) and np.all(np.isfinite(poses.yaw))):
             raise ValueError("poses.xy and poses.yaw must be finite")
         if self.needs_features:
             features = _check_features(features, n)
-        self.check_inputs(n)
-        if not _is_int(seed):
-            raise ValueError(f"seed must be an integer, got {seed!r}")
         labels = self._labels(poses, features, int(seed) % (2**32))
         check_labels(labels, n)
         return labels

@@ -18,8 +18,12 @@ def heading_bins(yaw: np.ndarray, alpha_deg: float) -> np.ndarray:
     Args:
         yaw: ``(N,)`` radians, any range.
         alpha_deg: sector width in degrees, in (0, 360].
+
+    Returns:
+        ``(N,)`` int64 sectors ``0..ceil(360 / alpha) - 1``.
     """
-    deg = np.mod(np.degrees(np.asarray(yaw, dtype=np.float64)), 360.0)
+    # rounded to 1e-9 degrees so that a yaw converted from whole degrees bins as written
+    deg = np.mod(np.round(np.degrees(np.asarray(yaw, dtype=np.float64)), 9), 360.0)
     n_bins = n_heading_bins(alpha_deg)
     index = np.floor(deg / alpha_deg).astype(np.int64)
     return np.clip(index, 0, n_bins - 1) % n_bins

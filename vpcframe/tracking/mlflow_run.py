@@ -105,7 +105,7 @@ def start_job_run(
     """Create the job's run (status RUNNING) and tag it with version, commit and parent."""
     client = MlflowClient(tracking_uri=tracking_uri)
     experiment_id = ensure_experiment(client, experiment)
-    all_tags = {names.VERSION_TAG: __version__}
+    all_tags = {names.VERSION_TAG: __version__, names.SOURCE_NAME_TAG: "vpcframe"}
     commit = source_git_commit()
     if commit:
         all_tags[names.GIT_COMMIT_TAG] = commit

@@ -13,6 +13,8 @@ SWEEP_PARENT_TAG = "vpcframe.sweep_parent"
 OVERRIDES_TAG = "vpcframe.overrides"
 VERSION_TAG = "vpcframe.version"
 GIT_COMMIT_TAG = "mlflow.source.git.commit"
+#: Shown in the UI's "Source" column.
+SOURCE_NAME_TAG = "mlflow.source.name"
 
 #: Prefixes of metric keys.
 TEST_PREFIX = "test/"

@@ -57,3 +57,4 @@ def encode(text: str) -> np.ndarray:
     """Glyph indices ``(len(text),)`` int of ``text`` (upper-cased; other characters → space)."""
     space = CHARSET.index(" ")
     return np.array([CHARSET.index(c) if c in CHARSET else space for c in text.upper()], int)
+

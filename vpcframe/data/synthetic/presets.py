@@ -33,7 +33,7 @@ class WorldPreset:
     camera_hz: float
     description: str
 
-    def with_overrides(self, **sizes: int | None) -> "WorldPreset":
+    def with_overrides(self, **sizes: float | None) -> "WorldPreset":
         """This preset with the given non-``None`` fields replaced."""
         return replace(self, **{k: v for k, v in sizes.items() if v is not None})
 
@@ -42,9 +42,9 @@ PRESETS: dict[str, WorldPreset] = {
     p.name: p
     for p in (
         WorldPreset(
-            "tiny", blocks_x=2, blocks_y=2, block_size_m=34.0, train_images=300,
+            "tiny", blocks_x=2, blocks_y=1, block_size_m=36.0, train_images=300,
             test_images=250, camera_hz=2.0,
-            description="4 blocks, ~300/250 images at 2 Hz: for tests (generates in seconds)",
+            description="2 blocks, ~300/250 images at 2 Hz: for tests (generates in seconds)",
         ),
         WorldPreset(
             "default", blocks_x=3, blocks_y=2, block_size_m=46.0, train_images=2400,

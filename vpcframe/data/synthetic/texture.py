@@ -31,12 +31,14 @@ def window_step(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: np.ndarray
     return (a - b) / width
 
 
-def value_noise(rng: np.random.Generator, size: int, octaves: int = 4) -> np.ndarray:
-    """``(size, size)`` float32 tileable fractal value noise in [0, 1] (``size`` a power of 2)."""
+def value_noise(rng: np.random.Generator, size: int, octaves: int = 4,
+                base_cells: int = 4) -> np.ndarray:
+    """``(size, size)`` float32 tileable fractal value noise in [0, 1] (``size`` a power of 2):
+    ``octaves`` layers of ``base_cells * 2**o`` lattice cells across, halving in amplitude."""
     out = np.zeros((size, size), dtype=np.float64)
     total = 0.0
     for o in range(octaves):
-        cells = 4 * 2**o
+        cells = base_cells * 2**o
         if cells > size:
             break
         lattice = rng.random((cells, cells))

@@ -75,7 +75,7 @@ WEATHERS: dict[str, Weather] = {
             sky_zenith=(0.66, 0.68, 0.71), sky_horizon=(0.82, 0.83, 0.84), cloud_cover=1.0,
             cloud_colour=(0.74, 0.75, 0.77), sun_azimuth_deg=200.0, sun_elevation_deg=35.0,
             sun_strength=0.12, ambient=0.80, shadows=False, foliage=0.0,
-            leaf_colour=(0.42, 0.40, 0.28), branch_colour=(0.33, 0.29, 0.26),
+            leaf_colour=(0.42, 0.40, 0.28), branch_colour=(0.40, 0.36, 0.33),
             conifer_colour=(0.16, 0.26, 0.18), grass_colour=(0.47, 0.45, 0.32),
             path_colour=(0.60, 0.59, 0.57), asphalt_colour=(0.33, 0.33, 0.34),
             paving_colour=(0.56, 0.52, 0.48), window_reflection=(0.55, 0.57, 0.60),

@@ -1,0 +1,188 @@
+"""Generate a synthetic campus and its sessions on disk, in the NCLT layout, cached.
+
+::
+
+    <cache>/<preset>-<key>/
+        ground_truth/groundtruth_<date>.csv        utime,x,y,z,roll,pitch,yaw at gt_hz
+        images/<date>/lb3/Cam5/<utime>.tiff        JPEG TIFF, stored rotated like NCLT
+        campus.png                                 map + trajectories + sample images
+        world.json                                 what was generated (sizes, overlap)
+        COMPLETE.json                              written last: the folder is whole
+
+``key`` hashes every generation parameter (:meth:`GenerationParams.key`). A folder is built
+under a temporary name and renamed into place only once complete, under a file lock, so that
+parallel jobs generate it once and a half-written world is never reused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import shutil
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from filelock import FileLock
+from tqdm.auto import tqdm
+
+from vpcframe.data import nclt_layout
+from vpcframe.data.synthetic.camera import Camera
+from vpcframe.data.synthetic.config import SyntheticConfig
+from vpcframe.data.synthetic.preview import sample_places, write_map_picture
+from vpcframe.data.synthetic.presets import WorldPreset
+from vpcframe.data.synthetic.render import Renderer
+from vpcframe.data.synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
+from vpcframe.data.synthetic.weather import WEATHERS
+from vpcframe.data.synthetic.world import World, generate_world
+
+log = logging.getLogger(__name__)
+
+#: Bumped whenever the same parameters would generate different files.
+GENERATOR_VERSION = 1
+#: The camera folder written (NCLT's forward camera, the loader's default).
+CAMERA = 5
+COMPLETE_MARKER = "COMPLETE.json"
+MAP_PICTURE = "campus.png"
+
+
+@dataclass(frozen=True)
+class GenerationParams:
+    """Everything that determines a generated world's files."""
+
+    preset: WorldPreset
+    world_seed: int
+    camera: Camera
+    sessions: tuple[SessionSpec, ...]
+    gt_hz: float = 100.0
+    jpeg_quality: int = 90
+
+    @staticmethod
+    def from_config(cfg: SyntheticConfig) -> "GenerationParams":
+        """The parameters a (validated) :class:`SyntheticConfig` asks for."""
+        preset = cfg.world_preset()
+        return GenerationParams(
+            preset=preset,
+            world_seed=cfg.world_seed,
+            camera=Camera(width=cfg.render_width, height=cfg.render_height,
+                          hfov_deg=cfg.hfov_deg),
+            sessions=(
+                SessionSpec(cfg.train_date, cfg.train_weather, "train", preset.train_images),
+                SessionSpec(cfg.test_date, cfg.test_weather, "test", preset.test_images),
+            ),
+            gt_hz=cfg.gt_hz,
+            jpeg_quality=cfg.jpeg_quality,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able parameters, with the generator version."""
+        d = dataclasses.asdict(self)
+        d["generator_version"] = GENERATOR_VERSION
+        return d
+
+    def key(self) -> str:
+        """16 hex digits identifying these parameters (and the generator version)."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, default=str).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+    def folder_name(self) -> str:
+        return f"{self.preset.name}-{self.key()}"
+
+
+def _render_session(world: World, plan: SessionPlan, index: int, params: GenerationParams,
+                    out_dir: Path, progress: bool) -> None:
+    spec = plan.spec
+    renderer = Renderer(world, WEATHERS[spec.weather], params.camera)
+    nclt_layout.write_groundtruth(out_dir, spec.date, plan.gt_rows)
+    bar = tqdm(range(len(plan.image_utime)), desc=f"render {spec.date} ({spec.weather})",
+               unit="img", disable=not progress, leave=False)
+    for k in bar:
+        x, y = plan.image_xy[k]
+        img = renderer.render(float(x), float(y), float(plan.image_yaw[k]),
+                              seed=[params.world_seed, index, k])
+        nclt_layout.write_camera_image(out_dir, spec.date, CAMERA, int(plan.image_utime[k]), img,
+                                       quality=params.jpeg_quality)
+
+
+def _summary(world: World, plans: list[SessionPlan], params: GenerationParams) -> dict:
+    sessions = []
+    for plan in plans:
+        traj = plan.trajectory
+        sessions.append({
+            "date": plan.spec.date, "weather": plan.spec.weather, "role": plan.spec.role,
+            "n_images": len(plan.image_utime), "n_gt_rows": len(plan.gt_rows),
+            "route_length_m": round(float(traj.length), 1),
+            "duration_s": round(float((plan.image_utime[-1] - plan.image_utime[0]) / 1e6), 1),
+            "n_stops": len(traj.stops),
+            "overlap": dataclasses.asdict(plan.overlap) if plan.overlap else None,
+        })
+    return {
+        "params": params.to_dict(), "key": params.key(),
+        "n_buildings": len(world.buildings), "n_trees": len(world.trees),
+        "n_poles": len(world.poles), "n_paths": len(world.network.edges),
+        "path_length_m": round(float(world.network.lengths.sum()), 1),
+        "sessions": sessions,
+    }
+
+
+def write_world(params: GenerationParams, out_dir: Path, progress: bool = True) -> dict:
+    """Generate the world of ``params`` into ``out_dir`` (the NCLT layout, the campus picture
+    and ``world.json``). Returns the summary written to ``world.json``. Does not write the
+    completion marker (see :func:`ensure_world`)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    world = generate_world(params.preset, params.world_seed)
+    plans = plan_sessions(world, list(params.sessions), params.preset.camera_hz, params.gt_hz,
+                          params.world_seed)
+    for i, plan in enumerate(plans):
+        _render_session(world, plan, i, params, out_dir, progress)
+    places = sample_places(plans)
+    renderers = [Renderer(world, WEATHERS[p.spec.weather], params.camera) for p in plans]
+    images = [[renderers[k].render(*map(float, plans[k].image_xy[row[k]]),
+                                   float(plans[k].image_yaw[row[k]]),
+                                   seed=[params.world_seed, k, row[k]])
+               for k in range(len(plans))] for row in places]
+    write_map_picture(world, plans, images, places, out_dir / MAP_PICTURE)
+    summary = _summary(world, plans, params)
+    (out_dir / "world.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def is_complete(folder: Path) -> bool:
+    """Whether ``folder`` holds a fully generated world."""
+    return (Path(folder) / COMPLETE_MARKER).is_file()
+
+
+def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = True) -> Path:
+    """The folder of the world of ``params`` under ``cache_root``, generating it if needed.
+
+    Safe against parallel callers (a file lock next to the folder) and interruptions (built
+    under a temporary name, the completion marker written last, then renamed into place).
+    """
+    cache_root = Path(cache_root)
+    final = cache_root / params.folder_name()
+    if is_complete(final):
+        return final
+    cache_root.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(cache_root / f"{params.folder_name()}.lock")):
+        if is_complete(final):
+            return final
+        if final.exists():  # left by an interrupted run of an older scheme: never reuse it
+            shutil.rmtree(final)
+        tmp = cache_root / f".tmp-{params.folder_name()}-{uuid.uuid4().hex[:8]}"
+        try:
+            log.info("generating synthetic world %s", final)
+            summary = write_world(params, tmp, progress=progress)
+            marker_tmp = tmp / (COMPLETE_MARKER + ".tmp")
+            marker_tmp.write_text(json.dumps({"key": params.key(), "sessions": [
+                s["date"] for s in summary["sessions"]]}))
+            os.replace(marker_tmp, tmp / COMPLETE_MARKER)
+            os.replace(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+    return final

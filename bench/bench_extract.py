@@ -1,6 +1,6 @@
 """Throughput of descriptor extraction against a bare torch loop over the same model.
 
-For each extractor, measured back to back (alternating, ``--repeats`` times each, best of):
+For each extractor, in ``--repeats`` rounds that run these back to back (rotating order):
 
 * **bare**: ``model(x)`` under ``torch.inference_mode()`` over ready-made float batches
   ``(B, 3, S, S)`` (no loading, no preprocessing, no copy out) — the ceiling;
@@ -9,7 +9,8 @@ For each extractor, measured back to back (alternating, ``--repeats`` times each
 * **cache miss**: :func:`vpcframe.features.cache.compute_descriptors` into an empty cache
   (all of the above plus hashing and writing the entry).
 
-The target is ``extract / bare >= 0.90`` (throughput ratio).
+The target is ``extract / bare >= 0.90`` (throughput ratio; reported as the median of the
+per-round paired ratios, and as the ratio of the best rounds).
 
 Usage::
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import statistics
 import sys
 import tempfile
 import time
@@ -48,15 +50,34 @@ def _session(n: int, size: int) -> Session:
     return Session("bench", poses, images, f"bench-{n}-{size}-{time.time_ns()}")
 
 
+_clock = time.perf_counter  # --clock cpu switches to time.process_time
+
+
 def _bare(model: torch.nn.Module, batches: list[torch.Tensor]) -> float:
-    t0 = time.perf_counter()
+    t0 = _clock()
     with torch.inference_mode():
         for x in batches:
             model(x)
-    return time.perf_counter() - t0
+    return _clock() - t0
+
+
+def _extract(extractor, session: Session, batch_size: int) -> float:
+    t0 = _clock()
+    extract_descriptors(extractor, session.images, batch_size, progress=False)
+    return _clock() - t0
+
+
+def _miss(extractor, session: Session, batch_size: int) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = _clock()
+        compute_descriptors(extractor, session, Path(tmp), batch_size, progress=False)
+        return _clock() - t0
 
 
 def bench_one(name: str, n: int, batch_size: int, repeats: int) -> dict:
+    """Throughputs (best of ``repeats``) and paired ratios (median over repeats) of one
+    extractor. Each repeat runs bare, extract and cache-miss back to back, in a rotating order
+    so that no side is always first after a pause."""
     extractor = get_registry().create("extractor", {"name": name, **CASES[name]})
     size = extractor.input_size
     session = _session(n, size)
@@ -64,40 +85,48 @@ def bench_one(name: str, n: int, batch_size: int, repeats: int) -> dict:
     gen = torch.Generator().manual_seed(0)
     batches = [torch.randn((min(batch_size, n - i), 3, size, size), generator=gen)
                for i in range(0, n, batch_size)]
-    _bare(model, batches[:1])  # warm-up
-    extract_descriptors(extractor, session.images[:batch_size], batch_size, progress=False)
-    bare, extract, miss = [], [], []
-    for _ in range(repeats):
-        bare.append(_bare(model, batches))
-        t0 = time.perf_counter()
-        extract_descriptors(extractor, session.images, batch_size, progress=False)
-        extract.append(time.perf_counter() - t0)
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            compute_descriptors(extractor, session, Path(tmp), batch_size, progress=False)
-            miss.append(time.perf_counter() - t0)
-    t_bare, t_extract, t_miss = (min(t) for t in (bare, extract, miss))
-    return {
-        "name": name, "size": size, "dim": extractor.descriptor_dim,
-        "bare": n / t_bare, "extract": n / t_extract, "miss": n / t_miss,
-        "ratio": t_bare / t_extract, "ratio_miss": t_bare / t_miss,
+    runs = {
+        "bare": lambda: _bare(model, batches),
+        "extract": lambda: _extract(extractor, session, batch_size),
+        "miss": lambda: _miss(extractor, session, batch_size),
     }
+    for run in runs.values():  # warm-up (allocator, oneDNN primitives)
+        run()
+    times: dict[str, list[float]] = {k: [] for k in runs}
+    order = list(runs)
+    for i in range(repeats):
+        for k in order[i % 3:] + order[:i % 3]:
+            times[k].append(runs[k]())
+    ratio = statistics.median(b / e for b, e in zip(times["bare"], times["extract"]))
+    ratio_miss = statistics.median(b / m for b, m in zip(times["bare"], times["miss"]))
+    best = {k: n / min(v) for k, v in times.items()}
+    return {"name": name, "size": size, "dim": extractor.descriptor_dim, **best,
+            "ratio": ratio, "ratio_miss": ratio_miss,
+            "ratio_best": min(times["bare"]) / min(times["extract"])}
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--n", type=int, default=512, help="images per measurement")
+    parser.add_argument("--n", type=int, default=256, help="images per measurement")
     parser.add_argument("--batch-size", type=int, default=64)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="wall: time.perf_counter; cpu: this process's CPU time (with "
+                             "--threads 1, insensitive to other processes' load)")
     parser.add_argument("--extractors", nargs="+", default=list(CASES), choices=list(CASES))
     parser.add_argument("--out", type=Path, help="write the markdown report here")
     args = parser.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    global _clock
+    _clock = time.process_time if args.clock == "cpu" else time.perf_counter
 
     rows = []
     for name in args.extractors:
         row = bench_one(name, args.n, args.batch_size, args.repeats)
         print(f"{name}: bare {row['bare']:.0f} img/s, extract {row['extract']:.0f} img/s "
-              f"(ratio {row['ratio']:.3f}), cache miss {row['miss']:.0f} img/s "
+              f"(ratio {row['ratio']:.3f}, of best {row['ratio_best']:.3f}), cache miss {row['miss']:.0f} img/s "
               f"(ratio {row['ratio_miss']:.3f})", flush=True)
         rows.append(row)
 
@@ -108,18 +137,19 @@ def main(argv: list[str] | None = None) -> None:
         + " ".join(argv if argv is not None else sys.argv[1:]) + "`",
         "",
         f"Machine: {platform.processor() or platform.machine()}, {torch.get_num_threads()} torch "
-        f"threads, torch {torch.__version__}, CPU only; N = {args.n} images, batch "
-        f"{args.batch_size}; best of {args.repeats} alternating back-to-back runs of each "
-        "(best-of filters out load from other processes on the machine).",
+        f"threads, {args.clock} clock, torch {torch.__version__}, CPU only; N = {args.n} images, batch "
+        f"{args.batch_size}; {args.repeats} rounds, each running the three back to back in a "
+        "rotating order. Throughputs are the best round; *ratio* is the median over rounds of "
+        "the paired ratio bare time / pipeline time (robust to load from other processes).",
         "",
         "| extractor | input | D | bare loop (img/s) | extract_descriptors (img/s) | ratio | "
-        "compute_descriptors, cache miss (img/s) | ratio |",
-        "|---|---|---|---|---|---|---|---|",
+        "ratio of bests | compute_descriptors, cache miss (img/s) | ratio |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['name']} | {r['size']}² | {r['dim']} | {r['bare']:.0f} | {r['extract']:.0f} | "
-            f"{r['ratio']:.3f} | {r['miss']:.0f} | {r['ratio_miss']:.3f} |"
+            f"{r['ratio']:.3f} | {r['ratio_best']:.3f} | {r['miss']:.0f} | {r['ratio_miss']:.3f} |"
         )
     lines += [
         "",

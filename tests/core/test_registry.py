@@ -141,3 +141,11 @@ def _version() -> str:
     from vpcframe import __version__
 
     return __version__
+
+
+def test_create_names_the_bad_key_with_its_group():
+    registry = get_registry(refresh=True)
+    with pytest.raises(ValueError, match=r"strategy\.K: .*could not be converted"):
+        registry.create("strategy", {"name": "location", "K": "many"})
+    with pytest.raises(ValueError, match=r"strategy\.KK: Key 'KK' not in"):
+        registry.create("strategy", {"name": "location", "KK": 3})

@@ -210,7 +210,7 @@ class PluginRegistry:
         """
         name = _config_name(config)
         cls = self.load(kind, name)
-        return cls(to_plugin_config(cls, config))
+        return cls(to_plugin_config(cls, config, prefix=KINDS[kind].config_group))
 
 
 def _config_name(config: Any) -> str:
@@ -220,20 +220,28 @@ def _config_name(config: Any) -> str:
     return str(name)
 
 
-def to_plugin_config(cls: type, config: Any) -> PluginConfig:
-    """Convert ``config`` (dataclass, dict or OmegaConf node) to ``cls.config_class``."""
+def to_plugin_config(cls: type, config: Any, prefix: str = "") -> PluginConfig:
+    """Convert ``config`` (dataclass, dict or OmegaConf node) to ``cls.config_class``.
+
+    A key the dataclass does not have, or a value of the wrong type, raises ``ValueError``
+    naming the key as ``<prefix>.<key>`` (e.g. ``strategy.K``).
+    """
     from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
 
     config_class = cls.config_class
     if isinstance(config, config_class):
         return config
-    if isinstance(config, DictConfig):
-        schema = OmegaConf.structured(config_class)
-        merged = OmegaConf.merge(schema, config)
-        return OmegaConf.to_object(merged)
-    if isinstance(config, dict):
-        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(config_class), config))
-    raise TypeError(f"cannot make a {config_class.__name__} from {type(config).__name__}")
+    if not isinstance(config, (DictConfig, dict)):
+        raise TypeError(f"cannot make a {config_class.__name__} from {type(config).__name__}")
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(config_class), config)
+    except OmegaConfBaseException as exc:
+        key = getattr(exc, "full_key", None) or "?"
+        where = f"{prefix}.{key}" if prefix else key
+        message = str(exc).splitlines()[0]
+        raise ValueError(f"{where}: {message} (config class {config_class.__name__})") from None
+    return OmegaConf.to_object(merged)
 
 
 def _fmt_ep(ep: metadata.EntryPoint) -> str:

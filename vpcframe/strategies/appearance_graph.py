@@ -38,6 +38,7 @@ from vpcframe.strategies.base import (
 from vpcframe.strategies.embedding import embed
 from vpcframe.strategies.labels import relabel_first_appearance
 from vpcframe.strategies.progress import stages
+from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
 
 log = logging.getLogger(__name__)
@@ -143,7 +144,8 @@ class AppearanceGraphStrategy(PartitionStrategy):
         cfg: AppearanceGraphConfig = self.config
         assert features is not None
         n = len(poses)
-        with stages(cfg.name or "appearance_graph", ["embed", "segments", "agglomerate"]) as advance:
+        with stages(cfg.name or "appearance_graph", ["embed", "segments", "agglomerate"]) as advance, \
+                single_blas_thread():
             x = embed(features, cfg.pca_dim, cfg.normalize, seed).values
             advance()
             points = pose_embedding(poses, cfg.heading_scale_m)
@@ -152,7 +154,7 @@ class AppearanceGraphStrategy(PartitionStrategy):
                 segment = trajectory_segments(n, n_segments)
                 starts = np.flatnonzero(np.r_[True, segment[1:] != segment[:-1]])
                 counts = np.diff(np.r_[starts, n])[:, None]
-                x = (np.add.reduceat(x, starts, axis=0) / counts).astype(np.float32)
+                x = np.add.reduceat(x, starts, axis=0) / counts.astype(np.float32)  # float32
                 if cfg.normalize:
                     norms = np.linalg.norm(x, axis=1, keepdims=True)
                     np.divide(x, norms, out=x, where=norms > 0)

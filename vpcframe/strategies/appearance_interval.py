@@ -34,6 +34,7 @@ from vpcframe.strategies.kmeans import KMEANS_ALGORITHMS, choose_algorithm, kmea
 from vpcframe.strategies.labels import relabel_first_appearance
 from vpcframe.strategies.merge import merge_small_neighbours
 from vpcframe.strategies.progress import stages
+from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
 
 log = logging.getLogger(__name__)
@@ -133,7 +134,8 @@ class _AppearanceIntervalStrategy(PartitionStrategy):
         cfg: AppearanceIntervalConfig = self.config
         assert features is not None
         n = len(poses)
-        with stages(f"{cfg.name or self.cue} partition", ["embed", "k-means", "split"]) as advance:
+        with stages(f"{cfg.name or self.cue} partition", ["embed", "k-means", "split"]) as advance, \
+                single_blas_thread():
             x = embed(features, cfg.pca_dim, cfg.normalize, seed)
             advance()
             algorithm = choose_algorithm(cfg.kmeans, n, cfg.minibatch_above)

@@ -91,7 +91,7 @@ def _ground_levels(world: W.World, weather: Weather, sun: np.ndarray) -> tuple[n
     lit = weather.ambient + weather.sun_strength * max(sun[2], 0.0)
     light = np.full(world.grid.shape, lit, dtype=np.float32)
     if weather.shadows:
-        light[_shadow_mask(world, sun)] = weather.ambient + 0.05
+        light[_shadow_mask(world, sun)] = weather.ambient + 0.15
     level = palette[world.ground] * (world.ground_texture * light)[..., None]
     levels = [np.clip(level * 255.0 + 0.5, 0, 255).astype(np.uint8)]
     for _ in range(1, N_GROUND_LEVELS):
@@ -150,7 +150,7 @@ def make_appearance(world: W.World, scene: Scene, weather: Weather) -> Appearanc
     solid = (r.material == POLE) | (r.material == LAMP)
     colour[solid] = r.colour[solid]
     density = np.ones(len(r), dtype=np.float32)
-    density[r.material == CROWN] = 0.42 + 0.52 * weather.foliage
+    density[r.material == CROWN] = 0.5 + 0.36 * weather.foliage
     density[r.material == CONIFER] = 0.92
     rng = np.random.default_rng([world.seed, 99])
     grass = np.array(weather.grass_colour) * (weather.ambient + weather.sun_strength * sun[2])

@@ -24,7 +24,7 @@ class Camera:
     height: int = 128
     hfov_deg: float = 70.0
     height_m: float = 1.5
-    horizon: float = 0.46
+    horizon: float = 0.58
 
     @property
     def focal_px(self) -> float:

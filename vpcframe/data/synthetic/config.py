@@ -112,7 +112,8 @@ class SyntheticConfig(DatasetConfig):
         rate = self.camera_hz if self.camera_hz is not None else PRESETS[self.preset].camera_hz
         if self.gt_hz < 2 * rate:
             raise ValueError(
-                f"dataset.gt_hz must be at least twice the image rate ({rate} Hz), got {self.gt_hz}")
+                f"dataset.gt_hz must be at least twice the image rate ({rate} Hz), "
+                f"got {self.gt_hz}")
         _int("jpeg_quality", self.jpeg_quality, 1, 100)
 
     def world_preset(self) -> WorldPreset:

@@ -17,10 +17,11 @@ from vpcframe.data.synthetic.texture import pulse, window_step
 
 #: Wall colours (RGB in [0, 1]): bricks, stones, concretes, paints, panels.
 WALL_PALETTE = np.array([
-    (0.58, 0.26, 0.20), (0.44, 0.21, 0.17), (0.76, 0.66, 0.50), (0.87, 0.83, 0.73),
-    (0.63, 0.63, 0.61), (0.36, 0.37, 0.39), (0.91, 0.91, 0.89), (0.80, 0.70, 0.55),
-    (0.46, 0.53, 0.62), (0.30, 0.46, 0.46), (0.46, 0.34, 0.26), (0.82, 0.66, 0.30),
-    (0.72, 0.42, 0.30), (0.60, 0.66, 0.52), (0.68, 0.55, 0.62), (0.25, 0.30, 0.42),
+    (0.62, 0.24, 0.18), (0.44, 0.21, 0.17), (0.80, 0.66, 0.44), (0.90, 0.86, 0.74),
+    (0.62, 0.63, 0.62), (0.30, 0.32, 0.36), (0.93, 0.93, 0.91), (0.86, 0.56, 0.26),
+    (0.38, 0.50, 0.70), (0.22, 0.50, 0.48), (0.50, 0.34, 0.24), (0.88, 0.72, 0.24),
+    (0.76, 0.36, 0.30), (0.52, 0.66, 0.40), (0.66, 0.46, 0.64), (0.22, 0.28, 0.50),
+    (0.80, 0.50, 0.56), (0.40, 0.58, 0.30), (0.30, 0.62, 0.78), (0.58, 0.20, 0.36),
 ])
 #: Trim / accent colours.
 ACCENT_PALETTE = np.array([
@@ -53,6 +54,9 @@ class Facades:
     ``base``/``accent``/``glass`` ``(B, 3)`` colours; ``material`` ``(B,)`` code; ``floor_h``,
     ``height``; window grid ``win_period``, ``win_offset``, ``win_w``, ``win_h``, ``win_sill``;
     ``first_floor`` (0: windows from the ground floor up, 1: the ground floor is a storefront);
+    ``feature_colour`` ``(B, 3)``, ``feature_period``, ``feature_w``: full-height bands of a
+    second colour (stair cores, corner towers) every ``feature_period`` m (``feature_w`` 0 =
+    none);
     ``band`` (floor band height, 0 = none), ``pilaster_every`` (windows between pilasters, 0 =
     none), ``pilaster_w``, ``cornice_h``, ``reflectivity`` of the glass.
 
@@ -74,6 +78,9 @@ class Facades:
     win_h: np.ndarray
     win_sill: np.ndarray
     first_floor: np.ndarray
+    feature_colour: np.ndarray
+    feature_period: np.ndarray
+    feature_w: np.ndarray
     band: np.ndarray
     pilaster_every: np.ndarray
     pilaster_w: np.ndarray
@@ -125,6 +132,10 @@ def sample_facades(
     win_h = floor_h * np.where(ribbon, rng.uniform(0.45, 0.6, n), rng.uniform(0.35, 0.55, n))
     win_sill = rng.uniform(0.7, 1.0, n) * (floor_h - win_h) * 0.8
     first_floor = (rng.random(n) < 0.35).astype(np.int64)
+    feature_colour = WALL_PALETTE[(wall_order[np.arange(n) % len(WALL_PALETTE)]
+                                   + rng.integers(3, len(WALL_PALETTE) - 3, n)) % len(WALL_PALETTE)]
+    feature_period = rng.uniform(12.0, 30.0, n)
+    feature_w = np.where(rng.random(n) < 0.6, rng.uniform(2.5, 6.0, n), 0.0)
     band = np.where(rng.random(n) < 0.45, rng.uniform(0.15, 0.45, n), 0.0)
     pilaster_every = np.where(rng.random(n) < 0.35, rng.integers(2, 5, n), 0)
     pilaster_w = rng.uniform(0.4, 0.9, n)
@@ -153,13 +164,15 @@ def sample_facades(
         top = floor_h[b] - 0.15
         sh = rng.uniform(0.7, 1.1)
         sign = int(rng.integers(0, len(SIGN_PALETTE)))
-        u0[b, 0], u1[b, 0], v0[b, 0], v1[b, 0] = centre - width / 2, centre + width / 2, top - sh, top
+        u0[b, 0], u1[b, 0] = centre - width / 2, centre + width / 2
+        v0[b, 0], v1[b, 0] = top - sh, top
         colour[b, 0], ink[b, 0] = SIGN_PALETTE[sign], SIGN_TEXT[sign]
         g = font.encode(name)
         glyphs[b, 0, : len(g)], nchars[b, 0] = g, len(g)
         # The door.
         dw = rng.uniform(1.6, 2.6)
-        u0[b, 1], u1[b, 1], v0[b, 1], v1[b, 1] = centre - dw / 2, centre + dw / 2, 0.0, min(2.5, top - sh - 0.1)
+        u0[b, 1], u1[b, 1] = centre - dw / 2, centre + dw / 2
+        v0[b, 1], v1[b, 1] = 0.0, min(2.5, top - sh - 0.1)
         colour[b, 1] = np.clip(accent[b] * 0.5 + 0.05, 0, 1)
         # A big sign high on the longest other wall (most buildings).
         others = [j for j in np.argsort(-lengths) if j != k and lengths[j] > 6.0]
@@ -182,7 +195,10 @@ def sample_facades(
         height=heights.astype(f32), win_period=win_period.astype(f32),
         win_offset=rng.uniform(0, 1, n).astype(f32) * win_period.astype(f32),
         win_w=win_w.astype(f32), win_h=win_h.astype(f32), win_sill=win_sill.astype(f32),
-        first_floor=first_floor, band=band.astype(f32), pilaster_every=pilaster_every,
+        first_floor=first_floor, feature_colour=feature_colour.astype(f32),
+        feature_period=feature_period.astype(f32),
+        feature_w=np.minimum(feature_w, feature_period * 0.5).astype(f32),
+        band=band.astype(f32), pilaster_every=pilaster_every,
         pilaster_w=pilaster_w.astype(f32), cornice_h=cornice_h.astype(f32),
         reflectivity=reflectivity.astype(f32), decal_u0=u0.astype(f32), decal_u1=u1.astype(f32),
         decal_v0=v0.astype(f32), decal_v1=v1.astype(f32), decal_colour=colour.astype(f32),
@@ -213,6 +229,9 @@ def shade_facades(
 
     fh, accent, m = at(f.floor_h), at(f.accent), at(f.material)
     col = at(f.base)
+    fw_ = at(f.feature_w)
+    fp = at(f.feature_period)
+    col = _mix(col, at(f.feature_colour), pulse(u, fp, fw_ / fp, fu) * (fw_ > 0))
     brick = pulse(v, 0.3, 0.2, fv) * (m == BRICK)
     seams = np.maximum(pulse(u, 1.5, 0.05, fu), pulse(v, fh * 0.5, 0.06, fv)) * (m == PANELS)
     col = col * (1.0 - 0.22 * brick - 0.3 * seams)[:, None]

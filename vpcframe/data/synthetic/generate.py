@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from filelock import FileLock
 from tqdm.auto import tqdm
 
@@ -43,7 +44,7 @@ from vpcframe.data.synthetic.world import World, generate_world
 log = logging.getLogger(__name__)
 
 #: Bumped whenever the same parameters would generate different files.
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 #: The camera folder written (NCLT's forward camera, the loader's default).
 CAMERA = 5
 COMPLETE_MARKER = "COMPLETE.json"
@@ -112,10 +113,11 @@ def _summary(world: World, plans: list[SessionPlan], params: GenerationParams) -
     sessions = []
     for plan in plans:
         traj = plan.trajectory
-        sessions.append({
+        sessions.append({  # route length and duration: between the first and last image
             "date": plan.spec.date, "weather": plan.spec.weather, "role": plan.spec.role,
             "n_images": len(plan.image_utime), "n_gt_rows": len(plan.gt_rows),
-            "route_length_m": round(float(traj.length), 1),
+            "route_length_m": round(float(
+                np.linalg.norm(np.diff(plan.image_xy, axis=0), axis=1).sum()), 1),
             "duration_s": round(float((plan.image_utime[-1] - plan.image_utime[0]) / 1e6), 1),
             "n_stops": len(traj.stops),
             "overlap": dataclasses.asdict(plan.overlap) if plan.overlap else None,
@@ -173,6 +175,8 @@ def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = Tr
             return final
         if final.exists():  # left by an interrupted run of an older scheme: never reuse it
             shutil.rmtree(final)
+        for stale in cache_root.glob(f".tmp-{params.folder_name()}-*"):
+            shutil.rmtree(stale, ignore_errors=True)  # a killed generator's: we hold the lock
         tmp = cache_root / f".tmp-{params.folder_name()}-{uuid.uuid4().hex[:8]}"
         try:
             log.info("generating synthetic world %s", final)

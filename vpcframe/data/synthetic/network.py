@@ -147,18 +147,18 @@ def make_network(preset: WorldPreset, rng: np.random.Generator) -> PathNetwork:
 
     # Remove a few interior paths (irregular blocks), keeping loops and connectivity.
     n_remove = int(round(0.12 * sum(k == FOOTPATH for k in kinds)))
+    removed: set[int] = set()
     for e in rng.permutation(len(edges)):
-        if n_remove <= 0:
+        if len(removed) >= n_remove:
             break
-        if kinds[e] != FOOTPATH or edges[e] is None:
+        if kinds[e] != FOOTPATH:
             continue
-        trial = [ed for k, ed in enumerate(edges) if k != e and ed is not None]
+        trial = [ed for k, ed in enumerate(edges) if k != e and k not in removed]
         deg = np.bincount(np.array(trial).ravel(), minlength=len(nodes))
         a, b = edges[e]
         if deg[a] >= 2 and deg[b] >= 2 and _connected(len(nodes), trial):
-            edges[e] = None  # type: ignore[call-overload]
-            n_remove -= 1
-    kept = [k for k, ed in enumerate(edges) if ed is not None]
+            removed.add(int(e))
+    kept = [k for k in range(len(edges)) if k not in removed]
     edges = [edges[k] for k in kept]
     kinds = [kinds[k] for k in kept]
 

@@ -42,9 +42,9 @@ PRESETS: dict[str, WorldPreset] = {
     p.name: p
     for p in (
         WorldPreset(
-            "tiny", blocks_x=2, blocks_y=1, block_size_m=36.0, train_images=300,
-            test_images=250, camera_hz=2.0,
-            description="2 blocks, ~300/250 images at 2 Hz: for tests (generates in seconds)",
+            "tiny", blocks_x=2, blocks_y=1, block_size_m=30.0, train_images=300,
+            test_images=250, camera_hz=1.5,
+            description="2 blocks, ~300/250 images at 1.5 Hz: for tests (generates in seconds)",
         ),
         WorldPreset(
             "default", blocks_x=3, blocks_y=2, block_size_m=46.0, train_images=2400,

@@ -49,16 +49,19 @@ def write_map_picture(world: World, plans: list[SessionPlan], images: list[list[
 
     n_sess = len(plans)
     n = len(places)
-    fig_w, fig_h = 6.5 + 1.6 * n, max(6.5, 1.9 * n_sess + 1.0)
+    fig_w, fig_h = 6.5 + 1.6 * n, max(6.0, 1.9 * n_sess + 1.0)
     fig = Figure(figsize=(fig_w, fig_h), dpi=110)
     ax = fig.add_axes((0.03, 0.06, 0.42, 0.88))
     # Ground materials as a faint background (rows are x/north, columns y/east).
     g = world.grid
-    extent = (g.origin[1], g.origin[1] + g.shape[1] * g.res, g.origin[0], g.origin[0] + g.shape[0] * g.res)
+    extent = (g.origin[1], g.origin[1] + g.shape[1] * g.res,
+              g.origin[0], g.origin[0] + g.shape[0] * g.res)
     palette = np.array([(0.80, 0.90, 0.75), (0.85, 0.85, 0.83), (0.62, 0.62, 0.64),
                         (0.88, 0.84, 0.78), (0.95, 0.95, 0.95), (0.9, 0.8, 0.3), (0.7, 0.6, 0.5)])
-    ax.imshow(palette[world.ground[::2, ::2]], origin="lower", extent=extent, interpolation="nearest")
-    for poly, colour, name in zip(world.buildings.polygons, world.facades.base, world.facades.names):
+    ax.imshow(palette[world.ground[::2, ::2]], origin="lower", extent=extent,
+              interpolation="nearest")
+    f = world.facades
+    for poly, colour, name in zip(world.buildings.polygons, f.base, f.names):
         ax.add_patch(Polygon(poly[:, ::-1], closed=True, facecolor=colour, edgecolor="k", lw=0.6))
         c = poly.mean(axis=0)
         ax.text(c[1], c[0], name, fontsize=5, ha="center", va="center", color="k",

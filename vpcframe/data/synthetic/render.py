@@ -245,14 +245,18 @@ class Renderer:
         walls, rounds = self.scene.walls, self.scene.rounds
         depth = np.concatenate([wd, rd], axis=1).astype(np.float32)  # (W, L)
         lo_z = np.concatenate([np.zeros_like(wd), rlo], axis=1).astype(np.float32)
-        hi_z = np.concatenate([walls.z1[wseg], rhi], axis=1).astype(np.float32)
+        wall_top = walls.z1[wseg] if len(walls.z1) else np.zeros_like(wd)
+        hi_z = np.concatenate([wall_top, rhi], axis=1).astype(np.float32)
         lo_y = (lo_z - np.float32(hc)) / depth
         hi_y = (hi_z - np.float32(hc)) / depth
         ys3 = self._ys3
         covered = (ys3 >= lo_y[None]) & (ys3 <= hi_y[None])  # (H, W, L)
 
         # Holes in crowns: a texture decides which pixels of the silhouette are opaque.
-        density = look.round_density[robj]
+        if len(rounds):
+            density = look.round_density[robj]
+        else:
+            density = np.ones(robj.shape, dtype=np.float32)
         porous = (density < 1.0) & np.isfinite(rd)
         if porous.any():
             cols = np.nonzero(porous.any(axis=1))[0]
@@ -322,7 +326,8 @@ class Renderer:
     def _crown_coords(self, obj: np.ndarray, hit: np.ndarray, z: np.ndarray):
         """Indices ``(texture, row, col)`` into the crown textures for hits on crowns,
         view-consistent: the angle of the hit point around the trunk and its height.
-        ``obj``/``hit`` are ``(...)``/``(..., 2)``; ``z`` is ``obj.shape`` or ``(H,) + obj.shape``."""
+        ``obj``/``hit`` are ``(...)``/``(..., 2)``; ``z`` is ``obj.shape`` or
+        ``(H,) + obj.shape``."""
         ro = self.scene.rounds
         flat = obj.ravel()
         c = _take(ro.centre, flat).reshape(obj.shape + (2,))

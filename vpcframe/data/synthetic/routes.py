@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from vpcframe.data.synthetic.network import PathNetwork, resample_polyline
 
 
@@ -122,7 +123,7 @@ def directed_usage(steps: list[Step]) -> dict[tuple[int, int], float]:
 
 def train_route(network: PathNetwork, length_m: float, rng: np.random.Generator) -> list[Step]:
     """The mapping route from the campus's south-west corner: prefers undriven paths, so it
-    covers the network, and revisits places through loops and out-and-back segments."""
+    covers much of the campus, and revisits places through loops and out-and-back segments."""
 
     def weight(e: int, a: int, b: int, state: WalkState) -> float:
         w = 8.0 if state.visits.get(e, 0) == 0 else 1.0
@@ -132,11 +133,22 @@ def train_route(network: PathNetwork, length_m: float, rng: np.random.Generator)
     return plan_walk(network, start, length_m, weight, rng, out_and_back=0.07)
 
 
-def test_walk(network: PathNetwork, train: list[Step], length_m: float,
-              rng: np.random.Generator) -> list[Step]:
-    """One candidate test route from a random junction of the training route: it prefers the paths the training
-    route drove in the same direction, takes some of them backwards and some it never drove,
-    and avoids repeating itself."""
+def driven_prefix(network: PathNetwork, steps: list[Step], length_m: float) -> list[Step]:
+    """The steps a route has (at least partly) driven after ``length_m`` metres."""
+    out, total = [], 0.0
+    for st in steps:
+        if total >= length_m:
+            break
+        out.append(st)
+        total += step_length(network, st)
+    return out
+
+
+def candidate_test_route(network: PathNetwork, train: list[Step], length_m: float,
+                         rng: np.random.Generator) -> list[Step]:
+    """One candidate test route, from a random junction of the training route: it prefers the
+    paths the training route drove in the same direction, takes some of them backwards and
+    some it never drove, and avoids repeating itself."""
     use = directed_usage(train)
     degree = np.array([len(x) for x in network.incident()])
 
@@ -144,12 +156,12 @@ def test_walk(network: PathNetwork, train: list[Step], length_m: float,
         if use.get((e, a), 0.0) > 0:
             w = 6.0
         elif use.get((e, b), 0.0) > 0:
-            w = 1.6
+            w = 1.2
         else:
-            w = 0.3
-        return w * (0.25 if state.visits.get(e, 0) else 1.0)
+            w = 0.15
+        return w * (0.35 if state.visits.get(e, 0) else 1.0)
 
     visited = {st.start for st in train}
     starts = [n for n in np.nonzero(degree >= 3)[0] if n in visited] or list(visited)
     start = int(rng.choice(starts))
-    return plan_walk(network, start, length_m, weight, rng, out_and_back=0.03)
+    return plan_walk(network, start, length_m, weight, rng, out_and_back=0.08)

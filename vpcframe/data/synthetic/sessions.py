@@ -15,6 +15,7 @@ import numpy as np
 from vpcframe.data.synthetic import routes
 from vpcframe.data.synthetic.coverage import Overlap, pose_overlap
 from vpcframe.data.synthetic.trajectory import DriveStyle, Trajectory, make_trajectory
+from vpcframe.data.synthetic.weather import WEATHERS
 from vpcframe.data.synthetic.world import World
 
 ROLES = ("train", "test")
@@ -39,6 +40,16 @@ class SessionSpec:
     weather: str
     role: str
     n_images: int
+
+    def __post_init__(self) -> None:
+        if self.role not in ROLES:
+            raise ValueError(f"session role must be one of {ROLES}, got {self.role!r}")
+        if self.weather not in WEATHERS:
+            raise ValueError(f"session weather must be one of {sorted(WEATHERS)}, "
+                             f"got {self.weather!r}")
+        if not isinstance(self.n_images, int) or self.n_images < 2:
+            raise ValueError(f"a session needs n_images >= 2, got {self.n_images!r}")
+        start_utime(self.date)  # a YYYY-MM-DD date
 
 
 @dataclass(frozen=True)
@@ -93,7 +104,8 @@ def _groundtruth(spec: SessionSpec, traj: Trajectory, end_s: float, gt_hz: float
     z = 0.002 * xy[:, 0] - 0.0015 * xy[:, 1] + 0.02 * np.sin(t_gt / 7.0)
     roll = 0.01 * np.sin(t_gt / 3.1 + rng.uniform(0, 6))
     pitch = 0.01 * np.sin(t_gt / 4.3 + rng.uniform(0, 6))
-    rows = np.column_stack([start_utime(spec.date) + np.round(t_gt * 1e6), xy, z, roll, pitch, yaw])
+    utime = start_utime(spec.date) + np.round(t_gt * 1e6)
+    rows = np.column_stack([utime, xy, z, roll, pitch, yaw])
     rows[:NAN_ROWS, 1:] = np.nan
     return rows
 
@@ -119,16 +131,39 @@ def _score(ov: Overlap, invalid_range: tuple[float, float], min_opposite: float)
         3.0 * max(0.0, min_opposite - ov.opposite)
 
 
+def _plan_test(world: World, spec: SessionSpec, train: SessionPlan, t_img: np.ndarray,
+               seed: list[int], attempts: int, invalid_range: tuple[float, float],
+               min_opposite: float):
+    """The best of up to ``attempts`` candidate test routes (see :func:`plan_sessions`)."""
+    t_last = (train.image_utime[-1] - start_utime(train.spec.date)) / 1e6
+    s_last = float(np.interp(t_last, train.trajectory.time_knots, train.trajectory.s_knots))
+    driven = routes.driven_prefix(world.network, train.steps, s_last)
+    best = None
+    for attempt in range(attempts):
+        steps, traj = _drive(
+            world, spec, lambda L, r: routes.candidate_test_route(world.network, driven, L, r),
+            STYLES[spec.role], t_img, seed + [1000 + attempt])
+        xy, yaw = traj.at(t_img)
+        ov = pose_overlap(train.image_xy, train.image_yaw, xy, yaw)
+        score = _score(ov, invalid_range, min_opposite)
+        if best is None or score < best[0]:
+            best = (score, steps, traj, xy, yaw, ov)
+        if score == 0.0:
+            break
+    assert best is not None
+    return best[1:]
+
+
 def plan_sessions(world: World, specs: list[SessionSpec], camera_hz: float, gt_hz: float,
                   seed: int, test_attempts: int = 30,
-                  invalid_range: tuple[float, float] = (0.08, 0.24),
+                  invalid_range: tuple[float, float] = (0.05, 0.16),
                   min_opposite: float = 0.03) -> list[SessionPlan]:
     """Plan every session (deterministic for ``seed``).
 
     There must be exactly one ``train`` session. Each ``test`` session draws up to
-    ``test_attempts`` routes (:func:`routes.test_walk`) and keeps the first whose images are
-    invalid under the ground-truth rule for a share inside ``invalid_range`` and drive against
-    the training direction for at least ``min_opposite`` (else the closest one).
+    ``test_attempts`` routes (:func:`routes.candidate_test_route`) and keeps the first whose
+    images are invalid under the ground-truth rule for a share inside ``invalid_range`` and
+    drive against the training direction for at least ``min_opposite`` (else the closest).
     """
     trains = [i for i, s in enumerate(specs) if s.role == "train"]
     if len(trains) != 1:
@@ -136,30 +171,16 @@ def plan_sessions(world: World, specs: list[SessionSpec], camera_hz: float, gt_h
     plans: dict[int, SessionPlan] = {}
     for i in trains + [i for i in range(len(specs)) if i not in trains]:
         spec = specs[i]
-        style = STYLES[spec.role]
         t_img = _image_times(spec, camera_hz, gt_hz, np.random.default_rng([seed, 30 + i]))
         ov = None
         if spec.role == "train":
             steps, traj = _drive(world, spec, lambda L, r: routes.train_route(world.network, L, r),
-                                 style, t_img, [seed, 10 + i])
+                                 STYLES["train"], t_img, [seed, 10 + i])
             xy, yaw = traj.at(t_img)
         else:
-            train = plans[trains[0]]
-            best = None
-            for attempt in range(test_attempts):
-                cand_steps, cand_traj = _drive(
-                    world, spec,
-                    lambda L, r: routes.test_walk(world.network, train.steps, L, r),
-                    style, t_img, [seed, 10 + i, 1000 + attempt])
-                cxy, cyaw = cand_traj.at(t_img)
-                cov = pose_overlap(train.image_xy, train.image_yaw, cxy, cyaw)
-                score = _score(cov, invalid_range, min_opposite)
-                if best is None or score < best[0]:
-                    best = (score, cand_steps, cand_traj, cxy, cyaw, cov)
-                if score == 0.0:
-                    break
-            assert best is not None
-            _, steps, traj, xy, yaw, ov = best
+            steps, traj, xy, yaw, ov = _plan_test(world, spec, plans[trains[0]], t_img,
+                                                  [seed, 10 + i], test_attempts, invalid_range,
+                                                  min_opposite)
         rows = _groundtruth(spec, traj, float(t_img[-1]) + 1.0, gt_hz,
                             np.random.default_rng([seed, 40 + i]))
         utime = start_utime(spec.date) + np.round(t_img * 1e6).astype(np.int64)

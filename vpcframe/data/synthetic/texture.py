@@ -24,7 +24,8 @@ def pulse(x: np.ndarray, period: np.ndarray, duty: np.ndarray, width: np.ndarray
 
 
 def window_step(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """Box-filtered indicator of ``lo <= x < hi`` with filter ``width`` (broadcasting), in [0, 1]."""
+    """Box-filtered indicator of ``lo <= x < hi`` with filter ``width`` (broadcasting),
+    in [0, 1]."""
     width = np.maximum(width, 1e-4)
     a = np.clip(x + 0.5 * width, lo, hi)
     b = np.clip(x - 0.5 * width, lo, hi)

@@ -11,6 +11,7 @@ equal time and equal distance are different clocks, as on a real robot.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,14 +79,18 @@ class Trajectory:
         return np.stack([x, y], axis=1), np.interp(s, self.s, self.yaw)
 
 
-def _smooth_noise(rng: np.random.Generator, s: np.ndarray, wavelengths: tuple[float, float],
-                  n: int = 4) -> np.ndarray:
-    """A smooth function of ``s`` in about [-1, 1]: a sum of ``n`` random sinusoids."""
-    out = np.zeros_like(s)
-    for _ in range(n):
-        lam = rng.uniform(*wavelengths)
-        out += np.sin(2 * math.pi * s / lam + rng.uniform(0, 2 * math.pi))
-    return out / math.sqrt(n) / 1.2
+def smooth_noise(rng: np.random.Generator, wavelengths: tuple[float, float],
+                 n: int = 4) -> Callable[[np.ndarray], np.ndarray]:
+    """A fixed random smooth function of arc length, about in [-1, 1]: a sum of ``n``
+    sinusoids with wavelengths drawn in ``wavelengths`` (metres) and random phases."""
+    lam = rng.uniform(*wavelengths, n)
+    phase = rng.uniform(0, 2 * math.pi, n)
+
+    def f(s: np.ndarray) -> np.ndarray:
+        waves = np.sin(2 * math.pi * np.asarray(s)[..., None] / lam + phase)
+        return waves.sum(axis=-1) / math.sqrt(n) / 1.2
+
+    return f
 
 
 def _round_corners(line: np.ndarray, radius: float) -> np.ndarray:
@@ -135,16 +140,14 @@ def build_geometry(centre: np.ndarray, uturns: list[int], style: DriveStyle,
     U-turns."""
     bounds = [0] + list(uturns) + [len(centre) - 1]
     runs = [centre[a:b + 1] for a, b in zip(bounds[:-1], bounds[1:])]
-    lane_phase = rng.uniform(0, 1e4)
-    wander = lambda s: style.lane_wander_m * _smooth_noise(  # noqa: E731
-        np.random.default_rng(int(lane_phase)), s + lane_phase, (15.0, 60.0))
+    wander = smooth_noise(rng, (15.0, 60.0))
     pieces: list[np.ndarray] = []
     s_run = 0.0
     for run in runs:
         smooth = resample_polyline(_round_corners(run, style.corner_radius_m), 0.1)
         seg = np.linalg.norm(np.diff(smooth, axis=0), axis=1)
         s_local = s_run + np.concatenate([[0.0], np.cumsum(seg)])
-        pieces.append(_offset_right(smooth, style.lane_m + wander(s_local)))
+        pieces.append(_offset_right(smooth, style.lane_m + style.lane_wander_m * wander(s_local)))
         s_run = s_local[-1]
     path = [pieces[0]]
     for prev, nxt in zip(pieces[:-1], pieces[1:]):
@@ -176,10 +179,10 @@ def make_trajectory(centre: np.ndarray, uturns: list[int], style: DriveStyle,
     d = np.gradient(pts, axis=0)
     yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
     yaw = gaussian_filter1d(yaw, sigma=0.3 / _DS, mode="nearest")
-    yaw = yaw + math.radians(1.0) * _smooth_noise(rng, s, (2.0, 8.0))  # small heading wobble
+    yaw = yaw + math.radians(1.0) * smooth_noise(rng, (2.0, 8.0))(s)  # small heading wobble
     curvature = np.abs(np.gradient(gaussian_filter1d(yaw, 0.5 / _DS, mode="nearest"), s))
 
-    cruise = style.cruise_mps * (1.0 + style.speed_variation * _smooth_noise(rng, s, (20, 120)))
+    cruise = style.cruise_mps * (1.0 + style.speed_variation * smooth_noise(rng, (20, 120))(s))
     vmax = np.minimum(np.clip(cruise, 0.4, 2.2),
                       np.sqrt(style.lateral_mps2 / np.maximum(curvature, 1e-6)))
     # Stops: at most U-turn tips, and now and then anywhere.

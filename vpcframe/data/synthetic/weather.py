@@ -72,27 +72,27 @@ WEATHERS: dict[str, Weather] = {
     for w in (
         Weather(
             name="cloudy_bare",  # NCLT 2012-03-31: overcast, early spring, no leaves
-            sky_zenith=(0.66, 0.68, 0.71), sky_horizon=(0.82, 0.83, 0.84), cloud_cover=1.0,
+            sky_zenith=(0.70, 0.72, 0.75), sky_horizon=(0.84, 0.85, 0.86), cloud_cover=1.0,
             cloud_colour=(0.74, 0.75, 0.77), sun_azimuth_deg=200.0, sun_elevation_deg=35.0,
             sun_strength=0.12, ambient=0.80, shadows=False, foliage=0.0,
             leaf_colour=(0.42, 0.40, 0.28), branch_colour=(0.40, 0.36, 0.33),
-            conifer_colour=(0.16, 0.26, 0.18), grass_colour=(0.47, 0.45, 0.32),
+            conifer_colour=(0.16, 0.26, 0.18), grass_colour=(0.44, 0.46, 0.31),
             path_colour=(0.60, 0.59, 0.57), asphalt_colour=(0.33, 0.33, 0.34),
             paving_colour=(0.56, 0.52, 0.48), window_reflection=(0.55, 0.57, 0.60),
             fog_colour=(0.80, 0.81, 0.82), fog_distance_m=260.0, tint=(0.97, 1.0, 1.04),
-            saturation=0.72, gamma=1.05, noise_sigma=5.0, exposure_jitter=0.03,
+            saturation=0.8, gamma=1.05, noise_sigma=5.0, exposure_jitter=0.03,
         ),
         Weather(
             name="sunny_foliage",  # NCLT 2012-08-04: sunny summer afternoon, trees in leaf
-            sky_zenith=(0.22, 0.42, 0.82), sky_horizon=(0.68, 0.80, 0.94), cloud_cover=0.25,
+            sky_zenith=(0.34, 0.50, 0.80), sky_horizon=(0.72, 0.80, 0.90), cloud_cover=0.3,
             cloud_colour=(0.97, 0.97, 0.97), sun_azimuth_deg=235.0, sun_elevation_deg=52.0,
-            sun_strength=0.62, ambient=0.52, shadows=True, foliage=1.0,
+            sun_strength=0.5, ambient=0.6, shadows=True, foliage=1.0,
             leaf_colour=(0.20, 0.44, 0.14), branch_colour=(0.30, 0.24, 0.18),
-            conifer_colour=(0.12, 0.30, 0.14), grass_colour=(0.30, 0.55, 0.20),
+            conifer_colour=(0.12, 0.30, 0.14), grass_colour=(0.33, 0.52, 0.22),
             path_colour=(0.72, 0.70, 0.66), asphalt_colour=(0.30, 0.30, 0.32),
             paving_colour=(0.70, 0.62, 0.54), window_reflection=(0.45, 0.62, 0.88),
             fog_colour=(0.70, 0.80, 0.92), fog_distance_m=700.0, tint=(1.05, 1.0, 0.92),
-            saturation=1.15, gamma=0.95, noise_sigma=2.5, exposure_jitter=0.04,
+            saturation=1.1, gamma=0.95, noise_sigma=2.5, exposure_jitter=0.04,
         ),
         Weather(
             name="snow_bare",  # a winter session (NCLT has several): snow, bare trees

@@ -20,7 +20,12 @@ from vpcframe.data.synthetic.texture import value_noise
 
 #: Ground materials (values of :attr:`World.ground`).
 GRASS, FOOTPATH, ASPHALT, PAVING, WHITE_LINE, YELLOW_LINE, MULCH = range(7)
+#: Metres per cell of the ground map.
 GROUND_RES_M = 0.25
+#: Paint centre dashes and edge lines on the ring road. Off by default: the same markings on
+#: every road made pretrained descriptors match "a road" instead of a place (see
+#: docs/data_synthetic.md, calibration).
+ROAD_MARKINGS = False
 _OCCUPANCY_RES_M = 0.5
 _MARGIN_M = 70.0
 
@@ -126,7 +131,7 @@ class World:
 
 def building_walls(buildings: Buildings) -> Walls:
     """Segments of every building footprint, in perimeter order."""
-    p, q, bid, u0 = [], [], [], []
+    p, q, bid, u0 = [np.zeros((0, 2))], [np.zeros((0, 2))], [np.zeros(0, np.int64)], [np.zeros(0)]
     for b, poly in enumerate(buildings.polygons):
         nxt = np.roll(poly, -1, axis=0)
         lengths = np.linalg.norm(nxt - poly, axis=1)
@@ -137,7 +142,7 @@ def building_walls(buildings: Buildings) -> Walls:
     P, Q = np.concatenate(p), np.concatenate(q)
     d = Q - P
     length = np.linalg.norm(d, axis=1)
-    normal = np.stack([d[:, 1], -d[:, 0]], axis=1) / length[:, None]
+    normal = np.stack([d[:, 1], -d[:, 0]], axis=1).reshape(-1, 2) / length[:, None]
     building = np.concatenate(bid).astype(np.int64)
     return Walls(P, Q, normal, building, np.concatenate(u0), length,
                  buildings.heights[building].astype(np.float64))
@@ -203,7 +208,7 @@ def _place_buildings(
             e2 = -e2
         a = (c - centre) @ e1
         b = (c - centre) @ e2
-        setback = 3.5 + rng.uniform(2.0, 4.5)
+        setback = 3.5 + rng.uniform(1.5, 3.5)
         a_lo, a_hi = max(a[0], a[3]) + setback, min(a[1], a[2]) - setback
         b_lo, b_hi = max(b[0], b[1]) + setback, min(b[2], b[3]) - setback
         if a_hi - a_lo < 8 or b_hi - b_lo < 8:
@@ -261,13 +266,13 @@ def _outer_buildings(network: net.PathNetwork, path_dist: _DistanceField,
         L = float(np.linalg.norm(b - a))
         pos = rng.uniform(0.0, 8.0)
         while pos < L:
-            width = rng.uniform(14.0, 34.0)
-            depth = rng.uniform(10.0, 20.0)
-            setback = network.widths[e] / 2 + rng.uniform(3.0, 7.0)
+            width = rng.uniform(16.0, 36.0)
+            depth = rng.uniform(12.0, 24.0)
+            setback = network.widths[e] / 2 + rng.uniform(2.5, 5.0)
             p0 = a + along * pos + out * setback
             rect = np.array([p0, p0 + along * width, p0 + along * width + out * depth,
                              p0 + out * depth])
-            pos += width + rng.uniform(5.0, 16.0)
+            pos += width + rng.uniform(4.0, 12.0)
             if path_dist.at(_boundary_points(rect)).min() < 2.0:
                 continue
             c = rect.mean(axis=0)
@@ -321,7 +326,7 @@ class _TreeSet:
             return dict(conifer=True, trunk_r=r.uniform(0.12, 0.2), trunk_h=z0 + 0.5,
                         crown_r=crown_r, crown_z0=z0, crown_z1=z0 + crown_r * r.uniform(2.8, 4.2),
                         street=street)
-        crown_r = r.uniform(1.8, 3.6)
+        crown_r = r.uniform(1.6, 3.0)
         z0 = r.uniform(1.8, 3.0)
         return dict(conifer=False, trunk_r=r.uniform(0.14, 0.3), trunk_h=z0 + crown_r,
                     crown_r=crown_r, crown_z0=z0, crown_z1=z0 + 2 * crown_r * r.uniform(0.8, 1.1),
@@ -340,7 +345,10 @@ class _TreeSet:
 
     def build(self) -> Trees:
         n = len(self.xy)
-        col = lambda k, dt=np.float64: np.array([s[k] for s in self.rows], dtype=dt)  # noqa: E731
+
+        def col(key: str, dtype: type = np.float64) -> np.ndarray:
+            return np.array([s[key] for s in self.rows], dtype=dtype)
+
         return Trees(
             xy=np.array(self.xy, dtype=np.float64).reshape(n, 2),
             conifer=col("conifer", bool), trunk_r=col("trunk_r"), trunk_h=col("trunk_h"),
@@ -372,11 +380,11 @@ def _place_trees(network: net.PathNetwork, path_dist: _DistanceField, bld_dist: 
     trees = _TreeSet(path_dist, bld_dist, rng)
     # Avenues along paths.
     for e, line in enumerate(network.polylines):
-        if network.kinds[e] == net.SPUR or rng.random() > 0.55:
+        if network.kinds[e] == net.SPUR or rng.random() > 0.3:
             continue
         conifer = rng.random() < 0.2
         spec = trees.species(conifer, street=True)
-        spacing = rng.uniform(7.0, 11.0)
+        spacing = rng.uniform(9.0, 14.0)
         sides = [[1.0], [-1.0], [1.0, -1.0]][int(rng.integers(0, 3))]
         for side in sides:
             offset = side * (network.widths[e] / 2 + rng.uniform(2.0, 3.0))
@@ -481,7 +489,6 @@ def _ground(network: net.PathNetwork, buildings: Buildings, trees: Trees, grid: 
         normal = np.array([d[1], -d[0]]) / np.linalg.norm(d)
         mid = 0.5 * (a + b)
         draw_polyline(grid, g, np.stack([mid, mid + 12.0 * normal]), 1.3, PAVING)
-    is_grass_or_paving = np.ones(grid.shape, dtype=bool)
     for e, line in enumerate(network.polylines):
         kind = network.kinds[e]
         half = network.widths[e] / 2
@@ -489,7 +496,7 @@ def _ground(network: net.PathNetwork, buildings: Buildings, trees: Trees, grid: 
         if kind == net.SPUR:
             fill_disc(grid, g, line[-1], 5.0, PAVING)
     for e, line in enumerate(network.polylines):
-        if network.kinds[e] != net.ROAD:
+        if network.kinds[e] != net.ROAD or not ROAD_MARKINGS:
             continue
         pts = net.resample_polyline(line, 3.0)
         for k in range(0, len(pts) - 1, 2):
@@ -498,8 +505,8 @@ def _ground(network: net.PathNetwork, buildings: Buildings, trees: Trees, grid: 
         normal = np.array([d[1], -d[0]]) / np.linalg.norm(d)
         for side in (-1.0, 1.0):
             edge = line + side * (network.widths[e] / 2 - 0.4) * normal
-            draw_polyline(grid, g, edge, 0.08, WHITE_LINE, where=is_grass_or_paving & (g == ASPHALT))
-    for p, street, r in zip(trees.xy, trees.street, trees.trunk_r):
+            draw_polyline(grid, g, edge, 0.08, WHITE_LINE, where=g == ASPHALT)
+    for p, street in zip(trees.xy, trees.street):
         if street:
             fill_disc(grid, g, p, 1.0, MULCH)
     fine = rng.normal(0.0, 1.0, grid.shape).astype(np.float32)

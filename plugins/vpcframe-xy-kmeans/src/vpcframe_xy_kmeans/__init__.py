@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from sklearn.cluster import KMeans
+from sklearn.exceptions import ConvergenceWarning
 
 from vpcframe.plugins.contracts import Strategy, StrategyConfig
 from vpcframe.types import Poses
@@ -26,7 +28,11 @@ class XYKMeansConfig(StrategyConfig):
 
 
 class XYKMeansStrategy(Strategy):
-    """Classes are the k-means clusters of the training positions (heading ignored)."""
+    """Classes are the k-means clusters of the training positions (heading ignored).
+
+    With fewer than ``K`` distinct positions (a robot that only stood still) there are fewer
+    than ``K`` classes; labels stay contiguous.
+    """
 
     config_class = XYKMeansConfig
     needs_features = False
@@ -38,7 +44,10 @@ class XYKMeansStrategy(Strategy):
     def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         self.check_inputs(len(poses))
         km = KMeans(n_clusters=self.config.K, n_init=self.config.n_init, random_state=seed)
-        raw = km.fit_predict(poses.xy)
+        with warnings.catch_warnings():
+            # Fewer distinct positions than K: fine, see the class docstring.
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            raw = km.fit_predict(poses.xy)
         # Relabel contiguously in order of first appearance along the route.
         _, first = np.unique(raw, return_index=True)
         order = raw[np.sort(first)]

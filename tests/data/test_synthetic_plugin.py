@@ -1,0 +1,66 @@
+"""``dataset=synthetic`` end to end through the NCLT loader, its cache, and its config."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vpcframe.data.synthetic import generate as G
+from vpcframe.data.synthetic.config import SyntheticConfig
+from vpcframe.data.synthetic.plugin import SyntheticDataset
+from vpcframe.geometry import heading_difference_deg
+from vpcframe.plugins.registry import get_registry
+from vpcframe.types import SessionPair
+
+
+@pytest.fixture(scope="module")
+def tiny_pair(shared_cache) -> SessionPair:
+    return SyntheticDataset(SyntheticConfig(name="synthetic", preset="tiny")).load(64, shared_cache)
+
+
+def test_registered_under_its_entry_point():
+    registry = get_registry()
+    assert registry.load("dataset", "synthetic") is SyntheticDataset
+    ds = registry.create("dataset", {"name": "synthetic", "preset": "tiny", "world_seed": 2})
+    assert isinstance(ds, SyntheticDataset) and ds.config.world_seed == 2
+
+
+def test_tiny_loads_two_sessions_of_the_requested_size(tiny_pair):
+    train, test = tiny_pair.train, tiny_pair.test
+    assert (train.name, test.name) == ("2012-03-31", "2012-08-04")
+    assert train.images.shape == (300, 64, 64, 3) and test.images.shape == (250, 64, 64, 3)
+    assert train.images.dtype == np.uint8
+    for s in (train, test):
+        assert np.all(np.diff(s.poses.utime) > 0)
+        assert s.info["dataset"] == "synthetic" and s.info["preset"] == "tiny"
+        assert s.info["n_outside_gt"] == 0 and s.info["n_bad_images"] == 0
+    assert train.fingerprint != test.fingerprint
+    # Upright images: sky (bright) at the top, ground (darker) at the bottom.
+    img = train.images[:50].astype(float).mean(axis=(0, 3))
+    assert img[:8].mean() > img[-8:].mean() + 20
+
+
+def test_second_load_reuses_the_generated_world(tiny_pair, shared_cache, monkeypatch):
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the world was generated again")
+
+    monkeypatch.setattr(G, "write_world", must_not_run)
+    ds = SyntheticDataset(SyntheticConfig(name="synthetic", preset="tiny"))
+    again = ds.load(64, shared_cache)
+    assert again.train.fingerprint == tiny_pair.train.fingerprint
+    np.testing.assert_array_equal(again.test.images[:5], tiny_pair.test.images[:5])
+    assert ds.world_folder(shared_cache).is_dir()
+    # Another size re-reads the stored images, still without generating.
+    bigger = ds.load(96, shared_cache)
+    assert bigger.train.images.shape[1:] == (96, 96, 3)
+
+
+def test_poses_match_what_was_rendered(tiny_pair):
+    """The loader's interpolated poses agree with the generator's exact ones."""
+    from tests.data.synthetic_helpers import plans
+
+    train, test = plans("tiny", 0)
+    for plan, session in ((train, tiny_pair.train), (test, tiny_pair.test)):
+        np.testing.assert_array_equal(session.poses.utime, plan.image_utime)
+        assert np.abs(session.poses.xy - plan.image_xy).max() < 0.02
+        assert heading_difference_deg(session.poses.yaw, plan.image_yaw).max() < 0.5

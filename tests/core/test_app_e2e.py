@@ -8,6 +8,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -83,8 +84,8 @@ def test_smoke_run_tracks_params_metrics_tags_and_artifacts(smoke_run):
     assert 0 <= metrics["test/sr_top1"] <= metrics["test/sr_top5"] <= 1
     assert metrics["test/n_valid"] + metrics["test/n_invalid"] == metrics["data/test_images"]
     assert any(k.startswith("train/") for k in metrics) and any(k.startswith("val/") for k in metrics)
-    history = client.get_metric_history(run.info.run_id, "train/loss_step")
-    assert len(history) >= 1
+    history = client.get_metric_history(run.info.run_id, "train/loss_epoch")
+    assert len(history) == 1  # one epoch
 
     tags = run.data.tags
     assert tags[names.VERSION_TAG]
@@ -100,7 +101,7 @@ def test_smoke_run_tracks_params_metrics_tags_and_artifacts(smoke_run):
     assert table["label"].nunique() == metrics["partition/n_classes"]
     png = local / names.PARTITION_MAP_ARTIFACT
     with Image.open(png) as image:
-        assert image.size[0] > 200 and len(set(image.convert("L").getdata())) > 10
+        assert image.size[0] > 200 and len(np.unique(np.asarray(image.convert("L")))) > 10
     assert (local / names.PER_CLASS_ARTIFACT).exists()
 
     job_dir = Path(tags["vpcframe.output_dir"])

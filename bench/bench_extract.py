@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from vpcframe.features.batching import iterate_batches
 from vpcframe.features.cache import compute_descriptors
 from vpcframe.features.extract import extract_descriptors
 from vpcframe.plugins.registry import get_registry
@@ -67,6 +68,15 @@ def _extract(extractor, session: Session, batch_size: int) -> float:
     return _clock() - t0
 
 
+def _best(run, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = _clock()
+        run()
+        times.append(_clock() - t0)
+    return min(times)
+
+
 def _miss(extractor, session: Session, batch_size: int) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = _clock()
@@ -97,12 +107,19 @@ def bench_one(name: str, n: int, batch_size: int, repeats: int) -> dict:
     for i in range(repeats):
         for k in order[i % 3:] + order[:i % 3]:
             times[k].append(runs[k]())
+    # The pipeline's own costs, timed alone (short, so little disturbed by other load).
+    build = _best(lambda: extractor.build_descriptor_model(), 3)
+    load = _best(lambda: list(iterate_batches(session.images, batch_size)), 3)
+    uint8 = list(iterate_batches(session.images, batch_size))
+    pre = _best(lambda: [extractor.preprocess(b) for b in uint8], 3)
+    overhead = (build + load + pre) / min(times["bare"])
     ratio = statistics.median(b / e for b, e in zip(times["bare"], times["extract"]))
     ratio_miss = statistics.median(b / m for b, m in zip(times["bare"], times["miss"]))
     best = {k: n / min(v) for k, v in times.items()}
     return {"name": name, "size": size, "dim": extractor.descriptor_dim, **best,
             "ratio": ratio, "ratio_miss": ratio_miss,
-            "ratio_best": min(times["bare"]) / min(times["extract"])}
+            "ratio_best": min(times["bare"]) / min(times["extract"]),
+            "build": build, "load": load, "pre": pre, "overhead": overhead}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -143,20 +160,24 @@ def main(argv: list[str] | None = None) -> None:
         "the paired ratio bare time / pipeline time (robust to load from other processes).",
         "",
         "| extractor | input | D | bare loop (img/s) | extract_descriptors (img/s) | ratio | "
-        "ratio of bests | compute_descriptors, cache miss (img/s) | ratio |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "ratio of bests | compute_descriptors, cache miss (img/s) | ratio | "
+        "model build / loading / preprocess (s) | overhead vs bare |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['name']} | {r['size']}² | {r['dim']} | {r['bare']:.0f} | {r['extract']:.0f} | "
-            f"{r['ratio']:.3f} | {r['ratio_best']:.3f} | {r['miss']:.0f} | {r['ratio_miss']:.3f} |"
+            f"{r['ratio']:.3f} | {r['ratio_best']:.3f} | {r['miss']:.0f} | {r['ratio_miss']:.3f} | "
+            f"{r['build']:.3f} / {r['load']:.3f} / {r['pre']:.3f} | {100 * r['overhead']:.1f}% |"
         )
     lines += [
         "",
         "*bare loop*: `model(x)` under `torch.inference_mode()` on ready float batches. "
         "*extract_descriptors*: uint8 images → DataLoader batches → `preprocess` → model → "
         "numpy, model build included. *cache miss*: `compute_descriptors` into an empty cache "
-        "(adds the lock, SHA-256 and the atomic write). Target: ratio ≥ 0.90.",
+        "(adds the lock, SHA-256 and the atomic write). *overhead*: model build + batch loading + "
+        "preprocessing of all N images, each timed alone, as a share of the bare loop's time "
+        "(the part of the pipeline that is not the forward pass). Target: ratio ≥ 0.90.",
         "",
     ]
     report = "\n".join(lines)

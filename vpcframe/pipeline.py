@@ -127,7 +127,7 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
     if cfg.plots.enabled:
         from vpcframe.plots.partition_map import plot_partition_map
 
-        title = f"{parts.strategy.config.name}: {partition.n_classes} classes"
+        title = parts.strategy.config.name
         map_png = plot_partition_map(train.poses, partition.labels,
                                      job_dir / names.PARTITION_MAP_ARTIFACT, title=title)
         artifacts.append((map_png, "plots"))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 from typing import Any
 
 import numpy as np
@@ -11,8 +10,6 @@ from tqdm.auto import tqdm
 
 from vpcframe.features.batching import batch_loader, check_batching
 from vpcframe.plugins.contracts import Extractor
-
-log = logging.getLogger(__name__)
 
 
 def resolve_device(device: Any = None) -> torch.device:

@@ -66,6 +66,7 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
     )
     validate_gt_config(parts.gt)
     validate_model_config(parts.model)
+    parts.extractor.ensure_weights()  # a missing weights file fails here, not mid-run
     if parts.trainer.max_epochs < 1:
         raise ValueError(f"trainer.max_epochs must be >= 1, got {parts.trainer.max_epochs}")
     return parts

@@ -3,3 +3,4 @@ accelerator: cpu
 devices: 2
 strategy: ddp_spawn
 precision: 32-true
+max_epochs: 1

@@ -3,3 +3,4 @@ accelerator: gpu
 devices: 1
 strategy: auto
 precision: 16-mixed
+max_epochs: 10

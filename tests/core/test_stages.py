@@ -94,3 +94,26 @@ def test_ground_truth_stage_labels_through_the_partition():
     assert (truth.n_valid, truth.n_invalid) == (1, 2)
     with pytest.raises(ValueError, match="gt.max_heading_deg"):
         validate_gt_config(GroundTruthConfig(max_heading_deg=200))
+
+
+def test_build_parts_fails_fast_on_missing_weights_and_bad_sections(tmp_path):
+    from hydra import compose, initialize_config_module
+
+    from vpcframe.config.store import register_configs
+    from vpcframe.pipeline import build_parts
+
+    register_configs(get_registry())
+
+    def parts(overrides):
+        with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
+            return build_parts(compose(config_name="config", overrides=overrides))
+
+    missing = tmp_path / "absent.pth"
+    with pytest.raises(Exception, match="absent.pth"):
+        parts(["extractor=alexnet", "extractor.weights=path", f"extractor.weights_path={missing}"])
+    with pytest.raises(ValueError, match="model.optimizer"):
+        parts(["extractor=colorhist", "model.optimizer=lbfgs"])
+    with pytest.raises(ValueError, match="trainer.max_epochs"):
+        parts(["extractor=colorhist", "trainer.max_epochs=0"])
+    ok = parts(["extractor=colorhist", "strategy=time", "strategy.K=7"])
+    assert ok.strategy.config.K == 7 and set(ok.metrics) == {"sr", "nsr", "loss", "counts", "localization"}

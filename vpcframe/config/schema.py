@@ -80,7 +80,7 @@ class TrainerConfig:
     devices: Any = 1
     strategy: str = "auto"
     precision: str = "32-true"
-    max_epochs: int = 3
+    max_epochs: int = 1
     limit_train_batches: float = 1.0
     log_every_n_steps: int = 10
     gradient_clip_val: Optional[float] = None

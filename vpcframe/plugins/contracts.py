@@ -153,6 +153,12 @@ class Extractor(ABC):
     def fingerprint(self) -> dict[str, Any]:
         """JSON-able identity of the weights and preprocessing, for the feature cache key."""
 
+    def ensure_weights(self) -> None:
+        """Fail now, with a message that says how to supply them, if the weights cannot be had.
+
+        The pipeline calls it before any data is loaded. The default has nothing to check.
+        """
+
 
 # --------------------------------------------------------------------------------------------
 # Metrics

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from vpcframe.data.synthetic import world as W
-from vpcframe.data.synthetic.raster import Grid, fill_disc, fill_polygon
+from vpcframe.data.synthetic.raster import fill_disc, fill_polygon
 from vpcframe.data.synthetic.scene import BARK, CONIFER, CROWN, LAMP, POLE, Scene
 from vpcframe.data.synthetic.texture import value_noise
 from vpcframe.data.synthetic.weather import Weather

@@ -33,6 +33,7 @@ from vpcframe.data.params import (
     check_int,
     check_name,
     check_nonnegative_float,
+    check_optional_folder,
 )
 from vpcframe.data.poses import subsample_indices
 from vpcframe.data.session import build_session
@@ -90,8 +91,7 @@ class FolderConfig(DatasetConfig):
     on_bad_image: str = "skip"
 
     def __post_init__(self) -> None:
-        if self.root is not None and (not isinstance(self.root, str) or not self.root):
-            raise ValueError(f"dataset.root must be a folder path, got {self.root!r}")
+        check_optional_folder("dataset.root", self.root)
         check_name("dataset.train", self.train)
         check_name("dataset.test", self.test)
         if not isinstance(self.poses_file, str) or not self.poses_file:

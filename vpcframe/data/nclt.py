@@ -34,6 +34,7 @@ from vpcframe.data.params import (
     check_int,
     check_name,
     check_nonnegative_float,
+    check_optional_folder,
 )
 from vpcframe.data.poses import interpolate_poses, subsample_indices
 from vpcframe.data.session import build_session
@@ -69,8 +70,7 @@ class NCLTConfig(DatasetConfig):
     on_bad_image: str = "skip"
 
     def __post_init__(self) -> None:
-        if self.root is not None and (not isinstance(self.root, str) or not self.root):
-            raise ValueError(f"dataset.root must be a folder path, got {self.root!r}")
+        check_optional_folder("dataset.root", self.root)
         check_name("dataset.train_date", self.train_date)
         check_name("dataset.test_date", self.test_date)
         check_int("dataset.camera", self.camera, 0, nclt_layout.N_CAMERAS - 1)

@@ -52,3 +52,10 @@ def check_name(name: str, value: Any) -> str:
             or "\\" in value:
         raise ValueError(f"{name} must be a non-empty folder/file name without '/', got {value!r}")
     return value
+
+
+def check_optional_folder(name: str, value: Any) -> str | None:
+    """``None`` (not set yet: checked when the dataset is built) or a non-empty path string."""
+    if value is not None and (not isinstance(value, str) or not value):
+        raise ValueError(f"{name} must be a folder path, got {value!r}")
+    return value

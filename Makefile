@@ -3,6 +3,7 @@
 # VENV=path  - keep the virtualenv elsewhere (CI keeps it in ~/.cache/vpcframe-venv)
 # ARGS=...   - Hydra overrides for make run, e.g. make run ARGS="strategy=time strategy.K=30"
 # PYTEST_ARGS=... - extra pytest arguments, e.g. make test PYTEST_ARGS="-m 'not slow'"
+# make lint  - ruff over the package, tests, benchmarks and plugins (rules in pyproject.toml)
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -11,14 +12,21 @@ STAMP := $(VENV)/.vpcframe-installed
 ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: setup run test bench clean-outputs
+# The stamp holds the checkout the venv's editable install points at. A venv shared between
+# checkouts (VENV=~/.cache/...) is reinstalled when used from another one, so that its entry
+# points and the example plugin always come from this checkout.
+ifneq ($(shell cat $(STAMP) 2>/dev/null),$(CURDIR))
+$(shell rm -f $(STAMP))
+endif
+
+.PHONY: setup run test lint bench clean-outputs
 
 $(STAMP): pyproject.toml plugins/vpcframe-xy-kmeans/pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# torch is admitted as a range (<=2.14.1) so pip takes the wheels on local disk.
 	$(BIN)/python -m pip install --quiet -e '.[dev]' -e plugins/vpcframe-xy-kmeans
-	@touch $(STAMP)
+	@echo '$(CURDIR)' > $(STAMP)
 
 setup: $(STAMP)
 
@@ -27,6 +35,9 @@ run: setup
 
 test: setup
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+lint: setup
+	$(BIN)/ruff check vpcframe tests bench plugins
 
 bench: setup
 	for script in bench/bench_*.py; do $(BIN)/python $$script || exit 1; done

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from vpcframe.data.synthetic.config import SyntheticConfig
 from vpcframe.data.synthetic.plugin import SyntheticDataset
@@ -40,6 +41,20 @@ def _extractor(image_size: int):
     return cls(cls.config_class(name="efficientnet_lite0", image_size=image_size))
 
 
+def _nearest_by_cosine(query: np.ndarray, database: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """Index of the most similar database row for each query row (unit-norm rows), in
+    query chunks so that 25k x 25k never needs the whole similarity matrix at once."""
+    return np.concatenate([np.argmax(query[i:i + chunk] @ database.T, axis=1)
+                           for i in range(0, len(query), chunk)])
+
+
+def _share_within(query_xy: np.ndarray, database_xy: np.ndarray, radius_m: float) -> float:
+    """Share of all (query, database) pairs closer than ``radius_m``: the score of a random
+    database image. Counted with a KD-tree, not an n x m distance matrix."""
+    pairs = cKDTree(query_xy).count_neighbors(cKDTree(database_xy), radius_m)
+    return float(pairs) / (len(query_xy) * len(database_xy))
+
+
 def calibrate(preset: str, seed: int, cache: Path, image_size: int) -> dict[str, float]:
     """The calibration numbers of one preset (see the module docs)."""
     t0 = time.perf_counter()
@@ -51,17 +66,16 @@ def calibrate(preset: str, seed: int, cache: Path, image_size: int) -> dict[str,
     test = compute_descriptors(extractor, pair.test, cache)
     train /= np.linalg.norm(train, axis=1, keepdims=True)
     test /= np.linalg.norm(test, axis=1, keepdims=True)
-    nn = np.argmax(test @ train.T, axis=1)
+    nn = _nearest_by_cosine(test, train)
     err = np.linalg.norm(pair.test.poses.xy - pair.train.poses.xy[nn], axis=1)
     match = match_to_training(pair.train.poses, pair.test.poses, 20.0, 18.0)
     valid = match >= 0
-    d_all = np.linalg.norm(pair.test.poses.xy[:, None, :] - pair.train.poses.xy[None, :, :], axis=2)
     return {
         "n_train": len(pair.train), "n_test": len(pair.test),
         "invalid": float(1 - valid.mean()),
         "nn@18m": float((err <= 18.0).mean()),
         "nn@18m valid": float((err[valid] <= 18.0).mean()) if valid.any() else float("nan"),
-        "chance@18m": float((d_all <= 18.0).mean()),
+        "chance@18m": _share_within(pair.test.poses.xy, pair.train.poses.xy, 18.0),
         "median err": float(np.median(err)),
         "load s": t_load,
     }

@@ -98,8 +98,8 @@ def main() -> None:
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     h, d = 20.0, 18.0
-    print(f"| scenario | check N=M | fast (s) | brute force (s) | speed-up | disagreements "
-          f"| full N=M | fast (s) | valid | brute force, extrapolated (s) | ratio |")
+    print("| scenario | check N=M | fast (s) | brute force (s) | speed-up | disagreements "
+          "| full N=M | fast (s) | valid | brute force, extrapolated (s) | ratio |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     failed = False
     for name, (train, test) in scenarios(args.n, rng).items():

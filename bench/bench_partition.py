@@ -154,7 +154,7 @@ def main() -> None:
         print(json.dumps(run_case(*CASES[args.case])))
         return
     rows = []
-    for i, (name, params, n, dim) in enumerate(CASES):
+    for i, (name, params, n, _dim) in enumerate(CASES):
         if args.quick and n > 3000:
             continue
         out = subprocess.run([sys.executable, __file__, "--case", str(i)], check=True,

@@ -19,12 +19,19 @@ from vpcframe.plugins.contracts import Dataset, EvalContext, Extractor, Metric, 
 from vpcframe.plugins.registry import PluginRegistry, get_registry
 from vpcframe.stages.evaluate import predict_test_logits, score
 from vpcframe.stages.features import appearance_features
-from vpcframe.stages.finetune import build_classifier, fine_tune, make_datamodule
+from vpcframe.stages.finetune import (
+    apply_num_threads,
+    build_classifier,
+    fine_tune,
+    make_datamodule,
+    validate_trainer_config,
+)
 from vpcframe.stages.labelling import label_test_images, match_test_images, validate_gt_config
 from vpcframe.stages.partition import partition_training, write_partition_csv
 from vpcframe.stages.sessions import load_sessions
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import JobRun
+from vpcframe.training.data import validate_data_config
 from vpcframe.training.module import validate_model_config
 
 log = logging.getLogger(__name__)
@@ -65,10 +72,10 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
         trainer=_section(cfg, "trainer", TrainerConfig),
     )
     validate_gt_config(parts.gt)
+    validate_data_config(parts.data)
     validate_model_config(parts.model)
+    validate_trainer_config(parts.trainer)
     parts.extractor.ensure_weights()  # a missing weights file fails here, not mid-run
-    if parts.trainer.max_epochs < 1:
-        raise ValueError(f"trainer.max_epochs must be >= 1, got {parts.trainer.max_epochs}")
     return parts
 
 
@@ -100,6 +107,7 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
     cache_dir = Path(cfg.paths.cache).expanduser().resolve()
     seed = int(cfg.seed)
     pl.seed_everything(seed, workers=True, verbose=False)
+    apply_num_threads(parts.trainer)
     clock = _StageClock()
 
     clock.start("load sessions")

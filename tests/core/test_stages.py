@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -113,7 +114,15 @@ def test_build_parts_fails_fast_on_missing_weights_and_bad_sections(tmp_path):
         parts(["extractor=alexnet", "extractor.weights=path", f"extractor.weights_path={missing}"])
     with pytest.raises(ValueError, match="model.optimizer"):
         parts(["extractor=colorhist", "model.optimizer=lbfgs"])
-    with pytest.raises(ValueError, match="trainer.max_epochs"):
-        parts(["extractor=colorhist", "trainer.max_epochs=0"])
+    for override, key in [("trainer.max_epochs=0", "trainer.max_epochs"),
+                          ("trainer.num_threads=0", "trainer.num_threads"),
+                          ("trainer.limit_train_batches=1.5", "trainer.limit_train_batches"),
+                          ("data.batch_size=0", "data.batch_size"),
+                          ("data.val_fraction=1.0", "data.val_fraction"),
+                          ("data.num_workers=-1", "data.num_workers"),
+                          ("model.momentum=1.5", "model.momentum"),
+                          ("gt.max_distance_m=0", "gt.max_distance_m")]:
+        with pytest.raises(ValueError, match=rf"^{re.escape(key)} must be"):
+            parts(["extractor=colorhist", override])
     ok = parts(["extractor=colorhist", "strategy=time", "strategy.K=7"])
     assert ok.strategy.config.K == 7 and set(ok.metrics) == {"sr", "nsr", "loss", "counts", "localization"}

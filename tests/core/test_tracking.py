@@ -7,8 +7,9 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from vpcframe.pipeline import format_metrics
+from vpcframe.plugins.contracts import check_labels
 from vpcframe.stages.evaluate import score
-from vpcframe.stages.partition import check_labels, partition_table
+from vpcframe.stages.partition import partition_table
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import ensure_experiment, start_job_run
 from vpcframe.tracking.params import MAX_PARAM_LENGTH, default_run_name, flatten_config
@@ -47,6 +48,15 @@ def test_job_run_in_sqlite_store(tmp_path):
 
 def test_check_labels_enforces_the_strategy_contract():
     assert check_labels(np.array([0, 0, 1, 2]), 4, "s").dtype == np.int64
+    # any integer dtype is accepted and cast; lists too
+    got = check_labels(np.array([1, 0, 1], dtype=np.int32), 3, "s")
+    assert got.dtype == np.int64 and got.tolist() == [1, 0, 1]
+    assert check_labels([0, 1], 2, "s").dtype == np.int64
+    assert check_labels(np.zeros(0, dtype=np.int16), 0, "s").shape == (0,)
+    with pytest.raises(RuntimeError, match="'my_strategy'.*not contiguous from 0 \\(min 1"):
+        check_labels(np.array([1, 1]), 2, "my_strategy")
+    with pytest.raises(RuntimeError, match="integers"):
+        check_labels(np.array([True, False]), 2, "s")
     with pytest.raises(RuntimeError, match="shape"):
         check_labels(np.array([0, 1]), 3, "s")
     with pytest.raises(RuntimeError, match="not contiguous"):

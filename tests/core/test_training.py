@@ -117,3 +117,16 @@ def test_frozen_backbone_trains_only_the_head(tmp_path):
     fine_tune(model, dm, TrainerConfig(max_epochs=2, enable_progress_bar=False), tmp_path)
     assert torch.equal(conv_before, model.backbone.conv.weight)
     assert not torch.equal(head_before, model.head.weight)
+
+
+def test_num_threads_sets_torch_threads_and_none_leaves_them():
+    from vpcframe.stages.finetune import apply_num_threads
+
+    before = torch.get_num_threads()
+    try:
+        apply_num_threads(TrainerConfig(num_threads=None))
+        assert torch.get_num_threads() == before
+        apply_num_threads(TrainerConfig(num_threads=1))
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)

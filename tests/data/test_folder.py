@@ -94,6 +94,33 @@ def test_radians_are_kept(tmp_path, quadrant_helpers):
     np.testing.assert_allclose(s.poses.yaw, [0.0, 0.5, 1.0])
 
 
+def test_heading_from_travel_when_there_is_no_yaw_column(tmp_path, quadrant_helpers):
+    # An L-shaped drive north then east, with a stop at the corner, in a CSV with no heading.
+    north = [0.0, 2.0, 4.0, 6.0, 6.0, 6.0, 6.0, 6.0, 6.0]
+    east = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 4.0, 6.0]
+    rows = [{"i": i, "file": f"f{i}.png", "t": i, "north": n, "east": e}
+            for i, (n, e) in enumerate(zip(north, east))]
+    folder = write_session(tmp_path / "s", rows, helpers=quadrant_helpers,
+                           header=("file", "t", "north", "east"))
+    s = load_folder_session(folder, _config(yaw_column=None), SIZE, tmp_path / "cache")
+    deg = np.degrees(s.poses.yaw)
+    np.testing.assert_allclose(deg[:4], 0.0)            # driving north (+x)
+    np.testing.assert_allclose(deg[-2:], 90.0)          # driving east (+y)
+    assert deg[4] == deg[3]  # standing still keeps the last heading of travel
+    # the camera's mounting angle is added (here: looking left of the direction of travel)
+    left = load_folder_session(folder, _config(yaw_column=None, yaw_offset_deg=90.0), SIZE,
+                               tmp_path / "cache")
+    np.testing.assert_allclose(left.poses.yaw, s.poses.yaw + np.pi / 2)
+
+
+def test_heading_from_travel_needs_a_moving_track(tmp_path, quadrant_helpers):
+    rows = [{"i": i, "file": f"f{i}.png", "t": i, "north": 1.0, "east": 2.0} for i in range(3)]
+    folder = write_session(tmp_path / "s", rows, helpers=quadrant_helpers,
+                           header=("file", "t", "north", "east"))
+    with pytest.raises(DataFormatError, match=r"poses\.csv.*yaw_column=null.*never moves"):
+        load_folder_session(folder, _config(yaw_column=None), SIZE, tmp_path / "cache")
+
+
 def test_missing_column_names_it_and_lists_header(tmp_path, quadrant_helpers):
     folder = write_session(tmp_path / "s", _rows(3), helpers=quadrant_helpers,
                            header=("file", "t", "north", "east", "yaw_deg"))
@@ -217,6 +244,8 @@ def test_dataset_path_errors(tmp_path, quadrant_helpers):
         ({"x_column": ""}, "dataset.x_column"),
         ({"train": "a/b"}, "dataset.train"),
         ({"delimiter": ";;"}, "dataset.delimiter"),
+        ({"yaw_column": ""}, "dataset.yaw_column"),
+        ({"yaw_offset_deg": 400.0}, "dataset.yaw_offset_deg"),
     ],
 )
 def test_config_validation_names_the_key(kwargs, key):

@@ -99,3 +99,19 @@ def test_read_groundtruth_values(tmp_path):
     np.testing.assert_array_equal(track.poses.utime, [1333000000000100, 1333000000000200])
     np.testing.assert_allclose(track.poses.xy, [[1.5, -2.5], [2.5, -3.5]])
     np.testing.assert_allclose(track.poses.yaw, [0.25, 0.5])
+
+
+def test_heading_from_track_directions_stops_and_ends():
+    from vpcframe.data.poses import heading_from_track
+
+    # stand still, go east, stop, go north-west
+    xy = np.array([[0, 0], [0, 0], [0, 1], [0, 2], [0, 2], [0, 2], [0, 2], [-1, 1], [-2, 0]],
+                  float)
+    deg = np.degrees(heading_from_track(xy))
+    assert deg[0] == deg[1] == 90.0          # before the first move: the first heading of travel
+    np.testing.assert_allclose(deg[2:4], 90.0)
+    assert deg[5] == deg[4]                  # stopped: unchanged
+    np.testing.assert_allclose(deg[-1], -135.0)
+    assert heading_from_track(np.zeros((0, 2))).shape == (0,)
+    with pytest.raises(ValueError, match="never moves"):
+        heading_from_track(np.ones((4, 2)))

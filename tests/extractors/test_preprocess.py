@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from vpcframe.extractors.preprocess import IMAGENET_MEAN, IMAGENET_STD, denormalize_images, normalize_images
+from vpcframe.extractors.preprocess import (
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    denormalize_images,
+    normalize_images,
+)
 
 
 def test_normalisation_values_and_layout():

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from strategy_helpers import EAST, join, poses, street_pass
+
 from vpcframe.strategies.adaptive_cells import AdaptiveCellsConfig, AdaptiveCellsStrategy
 from vpcframe.strategies.quadtree import Square, quadtree_leaves
 

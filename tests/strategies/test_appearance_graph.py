@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.sparse.csgraph import connected_components
-
 from strategy_helpers import EAST, join, poses, street_pass
+
 from vpcframe.strategies.appearance_graph import (
     AppearanceGraphConfig,
     AppearanceGraphStrategy,

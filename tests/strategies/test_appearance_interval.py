@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from strategy_helpers import along_x, two_appearances
+
 from vpcframe.strategies.appearance_interval import (
     AppearanceIntervalConfig,
     LocationAppearanceStrategy,

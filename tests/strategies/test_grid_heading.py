@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from strategy_helpers import EAST, WEST, join, poses, street_pass
+
 from vpcframe.strategies.grid_heading import GridHeadingConfig, GridHeadingStrategy, grid_cells
 from vpcframe.strategies.headings import heading_bins
 

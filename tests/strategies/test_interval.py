@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-
 from strategy_helpers import along_x
+
 from vpcframe.strategies.cues import equal_intervals
 from vpcframe.strategies.interval import IntervalConfig, LocationStrategy, TimeStrategy
 

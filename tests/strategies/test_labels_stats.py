@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vpcframe.strategies.labels import check_labels, group_labels, relabel_first_appearance
+from vpcframe.strategies.labels import group_labels, relabel_first_appearance
 from vpcframe.strategies.stats import partition_stats
 
 
@@ -43,11 +43,3 @@ def test_partition_stats_reference():
 def test_partition_stats_rejects_negative_labels():
     with pytest.raises(ValueError):
         partition_stats(np.array([0, -1]))
-
-
-def test_check_labels_catches_contract_breaches():
-    check_labels(np.array([0, 1, 1, 2]), 4)
-    for bad, n in [(np.array([1, 1]), 2), (np.array([0, 2]), 2), (np.array([0, 1]), 3),
-                   (np.array([0, 1], dtype=np.int32), 2)]:
-        with pytest.raises(RuntimeError):
-            check_labels(bad, n)

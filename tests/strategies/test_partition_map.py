@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.image import imread
-
 from strategy_helpers import EAST, poses
+
 from vpcframe.plots.partition_map import class_colors, plot_partition_map
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from strategy_helpers import along_x
+
 from vpcframe.plugins.registry import get_registry
 from vpcframe.strategies.adaptive_cells import AdaptiveCellsConfig
 from vpcframe.strategies.appearance_graph import AppearanceGraphConfig

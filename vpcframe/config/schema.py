@@ -81,11 +81,16 @@ class TrainerConfig:
     strategy: str = "auto"
     precision: str = "32-true"
     max_epochs: int = 1
+    #: Fraction of the training batches used per epoch, in (0, 1] (for quick checks).
     limit_train_batches: float = 1.0
     log_every_n_steps: int = 10
     gradient_clip_val: Optional[float] = None
     deterministic: bool = False
     enable_progress_bar: bool = True
+    #: CPU threads torch may use in this process (intra-op, ``torch.set_num_threads``) for the
+    #: whole run: extraction, training, inference. ``None`` keeps torch's default (one per
+    #: core). On a shared or busy machine fewer threads are often faster (BENCHMARKS.md).
+    num_threads: Optional[int] = None
 
 
 @dataclass

@@ -2,14 +2,15 @@
 
 ::
 
-    <root>/<train>/poses.csv          one row per image: file name, time, x, y, yaw
+    <root>/<train>/poses.csv          one row per image: file name, time, x, y, yaw (optional)
     <root>/<train>/<any image names>  jpg / png / tiff / bmp, any sub-folders the CSV names
     <root>/<test>/...                 the same for the test session
 
 Column names, units (time ``s|ms|us|ns``, yaw ``deg|rad``), the CSV name and delimiter, and
 an optional clockwise rotation to make images upright are config keys; image files are used
 as they are named. Rows are sorted by time (ties keep the CSV order); rows whose time, x, y or
-yaw is empty or non-numeric are dropped and counted (``info["n_invalid_poses"]``). An image
+yaw is empty or non-numeric are dropped and counted (``info["n_invalid_poses"]``); without a
+yaw column the heading is derived from the direction of travel. An image
 named in the CSV but absent raises (``on_missing_image=error``) or is dropped and counted
 (``skip``); undecodable images follow ``on_bad_image``. Decoded images go through the same
 image cache as NCLT.
@@ -27,18 +28,12 @@ import numpy as np
 from vpcframe.data import image_cache
 from vpcframe.data.errors import DataFormatError, MissingDataError
 from vpcframe.data.image_io import ImageTransform
-from vpcframe.data.params import (
-    BAD_IMAGE_POLICIES,
-    check_choice,
-    check_int,
-    check_name,
-    check_nonnegative_float,
-    check_optional_folder,
-)
-from vpcframe.data.poses import subsample_indices
+from vpcframe.data.params import BAD_IMAGE_POLICIES, check_name, check_optional_folder
+from vpcframe.data.poses import heading_from_track, subsample_indices
 from vpcframe.data.session import build_session
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
 from vpcframe.types import Poses, Session, SessionPair
+from vpcframe.validation import check_choice, check_int, check_real
 
 log = logging.getLogger(__name__)
 
@@ -63,7 +58,11 @@ class FolderConfig(DatasetConfig):
         time_column: column with the timestamp; ``None`` means "the rows are in time order"
             and gives row ``i`` the time ``i`` seconds.
         x_column, y_column: position columns in metres (x north, y east, or any planar frame).
-        yaw_column: heading column.
+        yaw_column: heading column; ``None`` derives the heading from the direction of
+            travel (:func:`~vpcframe.data.poses.heading_from_track`), for logs without one.
+        yaw_offset_deg: added to every heading (read or derived): the camera's mounting
+            angle relative to the heading column / the direction of travel (e.g. 90 for a
+            camera looking left).
         time_unit: unit of ``time_column``: ``s``, ``ms``, ``us`` or ``ns``.
         yaw_unit: unit of ``yaw_column``: ``rad`` or ``deg``.
         rotate_cw: clockwise rotation (0, 90, 180, 270 degrees) that makes the images upright.
@@ -81,7 +80,8 @@ class FolderConfig(DatasetConfig):
     time_column: Optional[str] = "timestamp"
     x_column: str = "x"
     y_column: str = "y"
-    yaw_column: str = "yaw"
+    yaw_column: Optional[str] = "yaw"
+    yaw_offset_deg: float = 0.0
     time_unit: str = "s"
     yaw_unit: str = "rad"
     rotate_cw: int = 0
@@ -98,16 +98,16 @@ class FolderConfig(DatasetConfig):
             raise ValueError(f"dataset.poses_file must be a file name, got {self.poses_file!r}")
         if not isinstance(self.delimiter, str) or len(self.delimiter) != 1:
             raise ValueError(f"dataset.delimiter must be one character, got {self.delimiter!r}")
-        for key in ("image_column", "x_column", "y_column", "yaw_column"):
+        for key in ("image_column", "x_column", "y_column"):
             value = getattr(self, key)
             if not isinstance(value, str) or not value:
                 raise ValueError(f"dataset.{key} must be a column name, got {value!r}")
-        if self.time_column is not None and (
-            not isinstance(self.time_column, str) or not self.time_column
-        ):
-            raise ValueError(
-                f"dataset.time_column must be a column name or null, got {self.time_column!r}"
-            )
+        for key in ("time_column", "yaw_column"):
+            value = getattr(self, key)
+            if value is not None and (not isinstance(value, str) or not value):
+                raise ValueError(f"dataset.{key} must be a column name or null, got {value!r}")
+        self.yaw_offset_deg = check_real("dataset.yaw_offset_deg", self.yaw_offset_deg,
+                                         -360.0, 360.0)
         check_choice("dataset.time_unit", self.time_unit, tuple(TIME_UNITS))
         check_choice("dataset.yaw_unit", self.yaw_unit, YAW_UNITS)
         if self.rotate_cw not in (0, 90, 180, 270) or isinstance(self.rotate_cw, bool):
@@ -115,16 +115,17 @@ class FolderConfig(DatasetConfig):
                 f"dataset.rotate_cw must be 0, 90, 180 or 270, got {self.rotate_cw!r}"
             )
         check_int("dataset.every_nth", self.every_nth, 1)
-        self.min_distance_m = check_nonnegative_float("dataset.min_distance_m", self.min_distance_m)
+        self.min_distance_m = check_real("dataset.min_distance_m", self.min_distance_m, 0)
         check_choice("dataset.on_missing_image", self.on_missing_image, MISSING_IMAGE_POLICIES)
         check_choice("dataset.on_bad_image", self.on_bad_image, BAD_IMAGE_POLICIES)
 
     def columns(self) -> dict[str, str]:
         """The CSV columns to read, keyed by the config key that names them."""
         cols = {"image_column": self.image_column, "x_column": self.x_column,
-                "y_column": self.y_column, "yaw_column": self.yaw_column}
-        if self.time_column is not None:
-            cols["time_column"] = self.time_column
+                "y_column": self.y_column}
+        for key in ("time_column", "yaw_column"):
+            if getattr(self, key) is not None:
+                cols[key] = getattr(self, key)
         return cols
 
 
@@ -206,14 +207,24 @@ def read_pose_table(csv: Path, folder: Path, config: FolderConfig) -> _PoseTable
         utime = _to_utime(numeric["time_column"].to_numpy()[keep], config.time_unit)
     xy = np.column_stack([numeric["x_column"].to_numpy(np.float64)[keep],
                           numeric["y_column"].to_numpy(np.float64)[keep]])
-    yaw = numeric["yaw_column"].to_numpy(np.float64)[keep]
-    if config.yaw_unit == "deg":
-        yaw = np.radians(yaw)
     order = np.argsort(utime, kind="stable")
     was_sorted = bool(np.all(order == np.arange(len(order))))
+    utime, xy = utime[order], xy[order]
+    if config.yaw_column is None:
+        try:
+            yaw = heading_from_track(xy)
+        except ValueError as err:
+            raise DataFormatError(f"poses file {csv}: dataset.yaw_column=null needs a moving "
+                                  f"track to derive headings from: {err}") from None
+    else:
+        yaw = numeric["yaw_column"].to_numpy(np.float64)[keep][order]
+        if config.yaw_unit == "deg":
+            yaw = np.radians(yaw)
+    if config.yaw_offset_deg:
+        yaw = yaw + np.radians(config.yaw_offset_deg)
     rel = names.to_numpy()[keep][order]
     paths = [folder / str(name).strip() for name in rel]  # an absolute name stays absolute
-    return _PoseTable(paths, Poses(utime[order], xy[order], yaw[order]), n_invalid, was_sorted)
+    return _PoseTable(paths, Poses(utime, xy, yaw), n_invalid, was_sorted)
 
 
 def load_folder_session(

@@ -28,18 +28,12 @@ import numpy as np
 from vpcframe.data import image_cache, nclt_layout
 from vpcframe.data.errors import DataFormatError
 from vpcframe.data.image_io import ImageTransform
-from vpcframe.data.params import (
-    BAD_IMAGE_POLICIES,
-    check_choice,
-    check_int,
-    check_name,
-    check_nonnegative_float,
-    check_optional_folder,
-)
+from vpcframe.data.params import BAD_IMAGE_POLICIES, check_name, check_optional_folder
 from vpcframe.data.poses import interpolate_poses, subsample_indices
 from vpcframe.data.session import build_session
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
 from vpcframe.types import Poses, Session, SessionPair
+from vpcframe.validation import check_choice, check_int, check_real
 
 log = logging.getLogger(__name__)
 
@@ -75,7 +69,7 @@ class NCLTConfig(DatasetConfig):
         check_name("dataset.test_date", self.test_date)
         check_int("dataset.camera", self.camera, 0, nclt_layout.N_CAMERAS - 1)
         check_int("dataset.every_nth", self.every_nth, 1)
-        self.min_distance_m = check_nonnegative_float("dataset.min_distance_m", self.min_distance_m)
+        self.min_distance_m = check_real("dataset.min_distance_m", self.min_distance_m, 0)
         check_choice("dataset.on_bad_image", self.on_bad_image, BAD_IMAGE_POLICIES)
 
 
@@ -174,7 +168,7 @@ def load_nclt_session(
     transform = ImageTransform(check_int("image_size", image_size, 1),
                                rotate_cw=nclt_layout.STORED_ROTATION_CW)
     every_nth = check_int("dataset.every_nth", every_nth, 1)
-    min_distance_m = check_nonnegative_float("dataset.min_distance_m", min_distance_m)
+    min_distance_m = check_real("dataset.min_distance_m", min_distance_m, 0)
     check_choice("dataset.on_bad_image", on_bad_image, BAD_IMAGE_POLICIES)
     root = Path(root)
     sel = select_images(root, date, camera, every_nth, min_distance_m)

@@ -53,6 +53,45 @@ def clean_track(utime: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     return CleanTrack(poses, n_nan, n_duplicate)
 
 
+def heading_from_track(xy: np.ndarray, min_step_m: float = 0.05) -> np.ndarray:
+    """Headings of a time-ordered track from its direction of travel.
+
+    Each position gets the direction from its predecessor to its successor (the first and
+    last position: to/from their one neighbour), ``atan2(dy, dx)`` in the convention of
+    :class:`~vpcframe.types.Poses` (looking along ``(cos yaw, sin yaw)``). Where that chord
+    is shorter than ``min_step_m`` (the robot stands still, or jitters in place) the heading
+    of the last position that moved is kept; positions before the first movement take the
+    first movement's heading.
+
+    Args:
+        xy: ``(N, 2)`` metres, in time order.
+        min_step_m: chords shorter than this (metres) carry no heading.
+
+    Returns:
+        ``(N,)`` float64 radians in ``(-pi, pi]``.
+
+    Raises:
+        ValueError: if no chord reaches ``min_step_m`` (the track never moves: no direction).
+    """
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    n = len(xy)
+    if n == 0:
+        return np.zeros(0)
+    ahead = xy[np.minimum(np.arange(n) + 1, n - 1)]
+    behind = xy[np.maximum(np.arange(n) - 1, 0)]
+    chord = ahead - behind
+    moved = np.hypot(chord[:, 0], chord[:, 1]) >= min_step_m
+    if not moved.any():
+        raise ValueError(f"cannot derive headings from a track that never moves "
+                         f"{min_step_m} m between neighbouring positions ({n} positions)")
+    heading = np.arctan2(chord[:, 1], chord[:, 0])
+    # index of the last moving position at or before i (the first moving one before it)
+    last = np.where(moved, np.arange(n), -1)
+    last = np.maximum.accumulate(last)
+    last[last < 0] = int(np.flatnonzero(moved)[0])
+    return heading[last]
+
+
 def interpolate_poses(track: Poses, utime: np.ndarray) -> tuple[np.ndarray, Poses]:
     """Poses at the times ``utime`` by linear interpolation of ``track``.
 

@@ -25,8 +25,8 @@ from typing import Any, ClassVar
 import torch
 from torch import nn
 
-from vpcframe.extractors.base import check_bool
 from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionExtractor
+from vpcframe.validation import check_bool
 
 FC6_DIM = 4096
 FC7_DIM = 4096
@@ -47,7 +47,7 @@ class AlexNetConfig(TorchvisionConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_bool("fc6_relu", self.fc6_relu)
+        check_bool("extractor.fc6_relu", self.fc6_relu)
 
 
 class AlexNetTrunk(nn.Module):

@@ -1,4 +1,4 @@
-"""What the built-in extractors share: config validation, preprocessing, seeded construction,
+"""What the built-in extractors share: the weights fields' validation, preprocessing, seeded construction,
 weights bookkeeping and the fingerprint that keys the feature cache.
 
 Subclasses provide the architecture-specific parts: :meth:`BaseExtractor.descriptor_options`,
@@ -16,48 +16,20 @@ from typing import Any, ClassVar
 
 import torch
 
-from vpcframe.extractors.preprocess import IMAGENET_MEAN, IMAGENET_STD, RESIZE_MODE, normalize_images
+from vpcframe.extractors.preprocess import (
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    RESIZE_MODE,
+    normalize_images,
+)
 from vpcframe.plugins.contracts import Extractor, ExtractorConfig
+from vpcframe.validation import check_choice, check_int
 
 #: Bumped whenever the code that computes descriptors changes their values; part of the
 #: fingerprint, so old cache entries are not reused.
 DESCRIPTOR_CODE_VERSION = 1
 
 MAX_IMAGE_SIZE = 1024
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def check_int(key: str, value: Any, low: int, high: int | None = None) -> None:
-    """Raise ValueError naming ``extractor.<key>`` unless ``value`` is an int in [low, high]."""
-    if not _is_int(value) or value < low or (high is not None and value > high):
-        bound = f">= {low}" if high is None else f"in [{low}, {high}]"
-        raise ValueError(f"extractor.{key} must be an integer {bound}, got {value!r}")
-
-
-def check_float(key: str, value: Any, low: float, high: float, *, high_open: bool = False) -> None:
-    """Raise ValueError naming ``extractor.<key>`` unless ``low <= value <= high`` (``< high``
-    when ``high_open``)."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    ok = ok and low <= value and (value < high if high_open else value <= high)
-    if not ok:
-        interval = f"[{low}, {high})" if high_open else f"[{low}, {high}]"
-        raise ValueError(f"extractor.{key} must be a number in {interval}, got {value!r}")
-
-
-def check_bool(key: str, value: Any) -> None:
-    """Raise ValueError naming ``extractor.<key>`` unless ``value`` is a bool."""
-    if not isinstance(value, bool):
-        raise ValueError(f"extractor.{key} must be true or false, got {value!r}")
-
-
-def check_choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
-    """Raise ValueError naming ``extractor.<key>`` unless ``value`` is one of ``choices``."""
-    if value not in choices:
-        options = ", ".join(repr(c) for c in choices)
-        raise ValueError(f"extractor.{key} must be one of {options}, got {value!r}")
 
 
 def check_weights_fields(config: ExtractorConfig, choices: tuple[str, ...]) -> None:
@@ -67,7 +39,7 @@ def check_weights_fields(config: ExtractorConfig, choices: tuple[str, ...]) -> N
     ``imagenet`` would otherwise be silently ignored). Whether the file exists is checked when
     the extractor is constructed.
     """
-    check_choice("weights", config.weights, choices)
+    check_choice("extractor.weights", config.weights, choices)
     path = config.weights_path
     if config.weights == "path":
         if not isinstance(path, str) or not path.strip():
@@ -103,8 +75,8 @@ class NetworkExtractorConfig(ExtractorConfig):
 
     def __post_init__(self) -> None:
         check_weights_fields(self, self.WEIGHTS)
-        check_int("image_size", self.image_size, self.MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
-        check_int("init_seed", self.init_seed, 0)
+        check_int("extractor.image_size", self.image_size, self.MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
+        check_int("extractor.init_seed", self.init_seed, 0)
 
 
 @contextlib.contextmanager

@@ -9,15 +9,10 @@ from typing import Any, ClassVar, List
 
 from torch import nn
 
-from vpcframe.extractors.base import (
-    BaseExtractor,
-    check_choice,
-    check_int,
-    check_weights_fields,
-    seeded_init,
-)
+from vpcframe.extractors.base import BaseExtractor, check_weights_fields, seeded_init
 from vpcframe.extractors.histogram import COLOR_SPACES, NORMS, ColorHistogram, SmallConvNet
 from vpcframe.plugins.contracts import ExtractorConfig
+from vpcframe.validation import check_choice, check_int
 
 MAX_DESCRIPTOR_DIM = 1 << 16
 
@@ -52,19 +47,20 @@ class ColorHistConfig(ExtractorConfig):
 
     def __post_init__(self) -> None:
         check_weights_fields(self, self.WEIGHTS)
-        check_choice("color_space", self.color_space, COLOR_SPACES)
-        check_choice("norm", self.norm, NORMS)
+        check_choice("extractor.color_space", self.color_space, COLOR_SPACES)
+        check_choice("extractor.norm", self.norm, NORMS)
         bins = list(self.bins) if isinstance(self.bins, (list, tuple)) else self.bins
         if not (isinstance(bins, list) and len(bins) == 3
                 and all(isinstance(b, int) and not isinstance(b, bool) and 1 <= b <= 64 for b in bins)):
             raise ValueError(
                 f"extractor.bins must be three integers in [1, 64] (one per channel), got {self.bins!r}"
             )
-        check_int("grid", self.grid, 1, 16)
-        check_int("backbone_width", self.backbone_width, 1, 512)
-        check_int("backbone_stages", self.backbone_stages, 1, 8)
-        check_int("image_size", self.image_size, max(2**self.backbone_stages, self.grid), 1024)
-        check_int("init_seed", self.init_seed, 0)
+        check_int("extractor.grid", self.grid, 1, 16)
+        check_int("extractor.backbone_width", self.backbone_width, 1, 512)
+        check_int("extractor.backbone_stages", self.backbone_stages, 1, 8)
+        check_int("extractor.image_size", self.image_size,
+                  max(2**self.backbone_stages, self.grid), 1024)
+        check_int("extractor.init_seed", self.init_seed, 0)
         dim = bins[0] * bins[1] * bins[2] * self.grid**2
         if dim > MAX_DESCRIPTOR_DIM:
             raise ValueError(

@@ -32,9 +32,10 @@ from typing import Any, ClassVar
 import torch
 from torch import nn
 
-from vpcframe.extractors.base import NetworkExtractorConfig, check_float
+from vpcframe.extractors.base import NetworkExtractorConfig
 from vpcframe.extractors.network import NetworkExtractor
 from vpcframe.extractors.weights import WeightsUnavailableError, load_state_dict_file
+from vpcframe.validation import check_real
 
 MODEL_NAME = "efficientnet-lite0"
 FEATURE_DIM = 1280
@@ -61,8 +62,8 @@ class EfficientNetLite0Config(NetworkExtractorConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_float("dropout", self.dropout, 0.0, 1.0, high_open=True)
-        check_float("drop_connect", self.drop_connect, 0.0, 1.0, high_open=True)
+        check_real("extractor.dropout", self.dropout, 0.0, 1.0, high_open=True)
+        check_real("extractor.drop_connect", self.drop_connect, 0.0, 1.0, high_open=True)
 
 
 def bundled_weights_file() -> Path:

@@ -13,9 +13,10 @@ from typing import Any, ClassVar
 
 import torch
 
-from vpcframe.extractors.base import NetworkExtractorConfig, check_bool
+from vpcframe.extractors.base import NetworkExtractorConfig
 from vpcframe.extractors.network import NetworkExtractor
 from vpcframe.extractors.weights import torchvision_file_name, torchvision_state_dict
+from vpcframe.validation import check_bool
 
 
 @dataclass
@@ -32,7 +33,7 @@ class TorchvisionConfig(NetworkExtractorConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_bool("download", self.download)
+        check_bool("extractor.download", self.download)
 
 
 class TorchvisionExtractor(NetworkExtractor):

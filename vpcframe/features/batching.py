@@ -16,13 +16,13 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from vpcframe.validation import check_int
+
 
 def check_batching(batch_size: Any, num_workers: Any) -> None:
     """Raise ValueError naming ``batch_size`` / ``num_workers`` when out of range."""
-    if not isinstance(batch_size, int) or isinstance(batch_size, bool) or batch_size < 1:
-        raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
-    if not isinstance(num_workers, int) or isinstance(num_workers, bool) or num_workers < 0:
-        raise ValueError(f"num_workers must be an integer >= 0, got {num_workers!r}")
+    check_int("batch_size", batch_size, 1)
+    check_int("num_workers", num_workers, 0)
 
 
 class ImageBatches(Dataset):

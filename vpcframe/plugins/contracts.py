@@ -68,10 +68,11 @@ class StrategyConfig(PluginConfig):
 class Strategy(ABC):
     """Partitions the training session into place classes.
 
-    Contract of :meth:`partition`: returns an ``(N,)`` int64 array with one label per training
-    image (in the session's time order), labels contiguous ``0..n_classes-1``, deterministic for
-    a given ``seed``. ``features`` is ``(N, D)`` float32 when :attr:`needs_features` is true and
-    ``None`` otherwise.
+    Contract of :meth:`partition`: returns an ``(N,)`` integer array (any integer dtype; the
+    pipeline casts it to int64) with one label per training image (in the session's time
+    order), labels contiguous ``0..n_classes-1``, deterministic for a given ``seed``. The
+    pipeline enforces it with :func:`check_labels`; a strategy may call it too. ``features``
+    is ``(N, D)`` float32 when :attr:`needs_features` is true and ``None`` otherwise.
     """
 
     kind: ClassVar[str] = "strategy"
@@ -90,7 +91,39 @@ class Strategy(ABC):
 
     @abstractmethod
     def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
-        """Return the ``(N,)`` int64 contiguous labels of the training images."""
+        """Return the ``(N,)`` integer labels of the training images, contiguous from 0."""
+
+
+def check_labels(labels: Any, n_images: int, strategy_name: str) -> np.ndarray:
+    """Enforce the strategy contract (see :class:`Strategy`) and return the labels as int64.
+
+    Args:
+        labels: what :meth:`Strategy.partition` returned.
+        n_images: the number of training images N.
+        strategy_name: the strategy's entry-point name, for the message.
+
+    Returns:
+        ``(N,)`` int64 labels (a copy only when the dtype was not int64).
+
+    Raises:
+        RuntimeError: naming the strategy and the breach (wrong shape, not integers, not
+            contiguous from 0). A breach is a bug in the strategy, not bad user input.
+    """
+    arr = np.asarray(labels)
+    if arr.shape != (n_images,):
+        raise RuntimeError(f"strategy {strategy_name!r} returned labels of shape {arr.shape}, "
+                           f"expected ({n_images},)")
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise RuntimeError(f"strategy {strategy_name!r} returned {arr.dtype} labels, "
+                           "expected integers")
+    arr = arr.astype(np.int64, copy=False)
+    if n_images == 0:
+        return arr
+    present = np.unique(arr)
+    if present[0] != 0 or present[-1] != len(present) - 1:
+        raise RuntimeError(f"strategy {strategy_name!r} returned labels that are not contiguous "
+                           f"from 0 (min {present[0]}, max {present[-1]}, {len(present)} distinct)")
+    return arr
 
 
 # --------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import numpy as np
 from vpcframe.config.schema import GroundTruthConfig
 from vpcframe.groundtruth import ground_truth_labels, match_to_training
 from vpcframe.types import Poses
+from vpcframe.validation import check_real
 
 
 @dataclass(frozen=True)
@@ -29,10 +30,9 @@ class TestGroundTruth:
 
 
 def validate_gt_config(gt: GroundTruthConfig) -> None:
-    if not 0 <= gt.max_heading_deg <= 180:
-        raise ValueError(f"gt.max_heading_deg must be in [0, 180], got {gt.max_heading_deg}")
-    if not gt.max_distance_m > 0:
-        raise ValueError(f"gt.max_distance_m must be > 0, got {gt.max_distance_m}")
+    """Raise ValueError naming the ``gt.*`` key that is out of range."""
+    check_real("gt.max_heading_deg", gt.max_heading_deg, 0.0, 180.0)
+    check_real("gt.max_distance_m", gt.max_distance_m, 0.0, low_open=True)
 
 
 def match_test_images(train: Poses, test: Poses, gt: GroundTruthConfig) -> np.ndarray:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from vpcframe.plugins.contracts import Strategy
+from vpcframe.plugins.contracts import Strategy, check_labels
 from vpcframe.strategies.stats import partition_stats
 from vpcframe.types import Poses, Session
 
@@ -32,24 +32,13 @@ class Partition:
         return len(self.class_sizes)
 
 
-def check_labels(labels: np.ndarray, n_images: int, strategy_name: str) -> np.ndarray:
-    """Enforce the strategy contract; return the labels as int64."""
-    labels = np.asarray(labels)
-    if labels.shape != (n_images,):
-        raise RuntimeError(f"strategy {strategy_name!r} returned labels of shape {labels.shape}, "
-                           f"expected ({n_images},)")
-    if not np.issubdtype(labels.dtype, np.integer):
-        raise RuntimeError(f"strategy {strategy_name!r} returned {labels.dtype} labels, expected integers")
-    labels = labels.astype(np.int64)
-    present = np.unique(labels)
-    if n_images and (present[0] != 0 or present[-1] != len(present) - 1):
-        raise RuntimeError(f"strategy {strategy_name!r} returned labels that are not contiguous "
-                           f"from 0 (min {present[0]}, max {present[-1]}, {len(present)} distinct)")
-    return labels
-
-
 def partition_training(strategy: Strategy, poses: Poses, features: np.ndarray | None,
                        seed: int) -> Partition:
+    """Run ``strategy`` on the training poses (and features) and check its labels.
+
+    Raises:
+        RuntimeError: if the strategy breaks the label contract (:func:`check_labels`).
+    """
     labels = check_labels(strategy.partition(poses, features, seed), len(poses),
                           strategy.config.name)
     sizes = np.bincount(labels).astype(np.int64)

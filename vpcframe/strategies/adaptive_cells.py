@@ -19,18 +19,13 @@ from typing import ClassVar
 import numpy as np
 
 from vpcframe.plugins.contracts import StrategyConfig
-from vpcframe.strategies.base import (
-    PartitionStrategy,
-    key,
-    require_choice,
-    require_int,
-    require_real,
-)
+from vpcframe.strategies.base import PartitionStrategy, key
 from vpcframe.strategies.headings import heading_bins
 from vpcframe.strategies.labels import group_labels
 from vpcframe.strategies.quadtree import bounding_square, quadtree_leaves
 from vpcframe.strategies.small_classes import SMALL_CLASS_MODES, absorb_small_classes, pose_points
 from vpcframe.types import Poses
+from vpcframe.validation import check_choice, check_int, check_real
 
 log = logging.getLogger(__name__)
 
@@ -58,16 +53,16 @@ class AdaptiveCellsConfig(StrategyConfig):
     sector_cost_m: float = 10.0
 
     def __post_init__(self) -> None:
-        require_int("img_max", self.img_max, minimum=1)
-        require_int("img_min", self.img_min, minimum=1)
+        check_int(key("img_max"), self.img_max, 1)
+        check_int(key("img_min"), self.img_min, 1)
         if self.img_min > self.img_max:
             raise ValueError(
                 f"{key('img_min')} must be <= {key('img_max')} ({self.img_max}), got {self.img_min}"
             )
-        require_int("heading_bins", self.heading_bins, minimum=1)
-        require_real("min_cell_m", self.min_cell_m, low=0.0)
-        require_choice("small_classes", self.small_classes, SMALL_CLASS_MODES)
-        require_real("sector_cost_m", self.sector_cost_m, low=0.0, low_open=False)
+        check_int(key("heading_bins"), self.heading_bins, 1)
+        check_real(key("min_cell_m"), self.min_cell_m, 0.0, low_open=True)
+        check_choice(key("small_classes"), self.small_classes, SMALL_CLASS_MODES)
+        check_real(key("sector_cost_m"), self.sector_cost_m, 0.0)
 
 
 class AdaptiveCellsStrategy(PartitionStrategy):

@@ -26,20 +26,13 @@ from typing import ClassVar, Optional
 import numpy as np
 from scipy import sparse
 
-from vpcframe.strategies.base import (
-    CountConfig,
-    PartitionStrategy,
-    require_at_most_images,
-    require_choice,
-    require_int,
-    require_optional_int,
-    require_real,
-)
+from vpcframe.strategies.base import CountConfig, PartitionStrategy, key, require_at_most_images
 from vpcframe.strategies.embedding import embed
 from vpcframe.strategies.labels import relabel_first_appearance
 from vpcframe.strategies.progress import stages
 from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
+from vpcframe.validation import check_choice, check_int, check_optional_int, check_real
 
 log = logging.getLogger(__name__)
 
@@ -72,13 +65,13 @@ class AppearanceGraphConfig(CountConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_int("n_neighbors", self.n_neighbors, minimum=1)
-        require_real("heading_scale_m", self.heading_scale_m, low=0.0, low_open=False)
-        require_choice("linkage", self.linkage, LINKAGES)
-        require_optional_int("pca_dim", self.pca_dim, minimum=1)
+        check_int(key("n_neighbors"), self.n_neighbors, 1)
+        check_real(key("heading_scale_m"), self.heading_scale_m, 0.0)
+        check_choice(key("linkage"), self.linkage, LINKAGES)
+        check_optional_int(key("pca_dim"), self.pca_dim, 1)
         if not isinstance(self.normalize, bool):
             raise ValueError(f"strategy.normalize must be true or false, got {self.normalize!r}")
-        require_int("max_segments", self.max_segments, minimum=2)
+        check_int(key("max_segments"), self.max_segments, 2)
 
 
 def pose_embedding(poses: Poses, heading_scale_m: float) -> np.ndarray:

@@ -20,14 +20,7 @@ from typing import ClassVar, Optional
 
 import numpy as np
 
-from vpcframe.strategies.base import (
-    CountConfig,
-    PartitionStrategy,
-    require_at_most_images,
-    require_choice,
-    require_int,
-    require_optional_int,
-)
+from vpcframe.strategies.base import CountConfig, PartitionStrategy, key, require_at_most_images
 from vpcframe.strategies.cues import cue_values, equal_intervals
 from vpcframe.strategies.embedding import embed
 from vpcframe.strategies.kmeans import KMEANS_ALGORITHMS, choose_algorithm, kmeans_labels
@@ -36,6 +29,7 @@ from vpcframe.strategies.merge import merge_small_neighbours
 from vpcframe.strategies.progress import stages
 from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
+from vpcframe.validation import check_choice, check_int, check_optional_int
 
 log = logging.getLogger(__name__)
 
@@ -73,15 +67,15 @@ class AppearanceIntervalConfig(CountConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_int("n_appearance", self.n_appearance, minimum=1)
-        require_int("min_class_size", self.min_class_size, minimum=1)
-        require_optional_int("pca_dim", self.pca_dim, minimum=1)
+        check_int(key("n_appearance"), self.n_appearance, 1)
+        check_int(key("min_class_size"), self.min_class_size, 1)
+        check_optional_int(key("pca_dim"), self.pca_dim, 1)
         if not isinstance(self.normalize, bool):
             raise ValueError(f"strategy.normalize must be true or false, got {self.normalize!r}")
-        require_choice("kmeans", self.kmeans, KMEANS_ALGORITHMS)
-        require_int("minibatch_above", self.minibatch_above, minimum=1)
-        require_int("n_init", self.n_init, minimum=1)
-        require_int("max_iter", self.max_iter, minimum=1)
+        check_choice(key("kmeans"), self.kmeans, KMEANS_ALGORITHMS)
+        check_int(key("minibatch_above"), self.minibatch_above, 1)
+        check_int(key("n_init"), self.n_init, 1)
+        check_int(key("max_iter"), self.max_iter, 1)
 
 
 def split_clusters_by_intervals(

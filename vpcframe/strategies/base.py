@@ -1,22 +1,21 @@
-"""Shared machinery of the built-in strategies: parameter checks and a template ``partition``.
+"""Shared machinery of the built-in strategies: the count parameter ``K``, the check against
+the number of images, and a template ``partition``.
 
-Every parameter error is a :class:`ValueError` whose message starts with the dotted key users
-type on the command line (``strategy.K``) and says what was expected, e.g.
+Parameters are checked with :mod:`vpcframe.validation` under their command-line key
+(``key("K") == "strategy.K"``), so every message reads e.g.
 ``"strategy.K must be an integer >= 1, got 0"``.
 """
 
 from __future__ import annotations
 
-import numbers
 from abc import abstractmethod
 from dataclasses import dataclass
-from typing import Any, Iterable
 
 import numpy as np
 
-from vpcframe.plugins.contracts import Strategy, StrategyConfig
-from vpcframe.strategies.labels import check_labels
+from vpcframe.plugins.contracts import Strategy, StrategyConfig, check_labels
 from vpcframe.types import Poses
+from vpcframe.validation import check_int, is_int
 
 #: Prefix of every strategy parameter in Hydra / MLflow (``strategy.K``).
 PREFIX = "strategy"
@@ -25,70 +24,6 @@ PREFIX = "strategy"
 def key(name: str) -> str:
     """The public dotted name of a strategy parameter: ``key("K") == "strategy.K"``."""
     return f"{PREFIX}.{name}"
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def _is_real(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def require_int(name: str, value: Any, minimum: int | None = None, maximum: int | None = None) -> None:
-    """Raise ``ValueError`` unless ``value`` is an integer in ``[minimum, maximum]``."""
-    bounds = []
-    if minimum is not None:
-        bounds.append(f">= {minimum}")
-    if maximum is not None:
-        bounds.append(f"<= {maximum}")
-    expected = "an integer" + (" " + " and ".join(bounds) if bounds else "")
-    if not _is_int(value):
-        raise ValueError(f"{key(name)} must be {expected}, got {value!r}")
-    if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
-        raise ValueError(f"{key(name)} must be {expected}, got {value!r}")
-
-
-def require_optional_int(name: str, value: Any, minimum: int) -> None:
-    """Like :func:`require_int` but ``None`` is allowed (meaning "off")."""
-    if value is None:
-        return
-    if not _is_int(value) or value < minimum:
-        raise ValueError(f"{key(name)} must be null or an integer >= {minimum}, got {value!r}")
-
-
-def require_real(
-    name: str,
-    value: Any,
-    low: float | None = None,
-    high: float | None = None,
-    low_open: bool = True,
-    high_open: bool = False,
-) -> None:
-    """Raise ``ValueError`` unless ``value`` is a finite real number in the given interval.
-
-    The interval is ``(low, high]`` by default; ``low_open``/``high_open`` choose the brackets and
-    ``None`` leaves a side unbounded.
-    """
-    left = "(" if low_open else "["
-    right = ")" if high_open else "]"
-    lo = "-inf" if low is None else f"{low:g}"
-    hi = "inf" if high is None else f"{high:g}"
-    expected = f"a finite number in {left}{lo}, {hi}{right}"
-    ok = _is_real(value) and np.isfinite(float(value))
-    if ok and low is not None:
-        ok = value > low if low_open else value >= low
-    if ok and high is not None:
-        ok = value < high if high_open else value <= high
-    if not ok:
-        raise ValueError(f"{key(name)} must be {expected}, got {value!r}")
-
-
-def require_choice(name: str, value: Any, choices: Iterable[str]) -> None:
-    """Raise ``ValueError`` unless ``value`` is one of ``choices``."""
-    options = list(choices)
-    if value not in options:
-        raise ValueError(f"{key(name)} must be one of {', '.join(map(repr, options))}, got {value!r}")
 
 
 def require_at_most_images(name: str, value: int, n_images: int) -> None:
@@ -111,7 +46,7 @@ class CountConfig(StrategyConfig):
     K: int = 50
 
     def __post_init__(self) -> None:
-        require_int("K", self.K, minimum=1)
+        check_int(key("K"), self.K, 1)
 
 
 class PartitionStrategy(Strategy):
@@ -149,7 +84,7 @@ class PartitionStrategy(Strategy):
         n = len(poses)
         if n < 1:
             raise ValueError("a partition needs at least one training image, got 0")
-        if not _is_int(seed):
+        if not is_int(seed):
             raise ValueError(f"seed must be an integer, got {seed!r}")
         self.check_inputs(n)
         if not (np.all(np.isfinite(poses.xy)) and np.all(np.isfinite(poses.yaw))):
@@ -157,8 +92,7 @@ class PartitionStrategy(Strategy):
         if self.needs_features:
             features = _check_features(features, n)
         labels = self._labels(poses, features, int(seed) % (2**32))
-        check_labels(labels, n)
-        return labels
+        return check_labels(labels, n, self.config.name or type(self).__name__)
 
     @abstractmethod
     def _labels(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:

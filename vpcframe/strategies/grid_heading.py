@@ -21,11 +21,12 @@ from typing import ClassVar
 import numpy as np
 
 from vpcframe.plugins.contracts import StrategyConfig
-from vpcframe.strategies.base import PartitionStrategy, require_choice, require_int, require_real
+from vpcframe.strategies.base import PartitionStrategy, key
 from vpcframe.strategies.headings import heading_bins
 from vpcframe.strategies.labels import group_labels
 from vpcframe.strategies.small_classes import SMALL_CLASS_MODES, absorb_small_classes, pose_points
 from vpcframe.types import Poses
+from vpcframe.validation import check_choice, check_int, check_real
 
 log = logging.getLogger(__name__)
 
@@ -50,10 +51,10 @@ class GridHeadingConfig(StrategyConfig):
     small_classes: str = "merge"
 
     def __post_init__(self) -> None:
-        require_real("M", self.M, low=0.0)
-        require_real("alpha", self.alpha, low=0.0, high=360.0)
-        require_int("min_images", self.min_images, minimum=1)
-        require_choice("small_classes", self.small_classes, SMALL_CLASS_MODES)
+        check_real(key("M"), self.M, 0.0, low_open=True)
+        check_real(key("alpha"), self.alpha, 0.0, 360.0, low_open=True)
+        check_int(key("min_images"), self.min_images, 1)
+        check_choice(key("small_classes"), self.small_classes, SMALL_CLASS_MODES)
 
 
 def grid_cells(xy: np.ndarray, side_m: float) -> np.ndarray:

@@ -1,4 +1,7 @@
-"""Turning grouping keys into contract-abiding labels, and checking labels.
+"""Turning grouping keys into contract-abiding labels.
+
+The contract itself is checked by :func:`vpcframe.plugins.contracts.check_labels`, the one
+check every strategy (built-in or third-party) goes through.
 
 Labels of every built-in strategy are numbered in order of first appearance in the session's
 time order: the earliest image has label 0, the next image that starts a new class gets 1, and
@@ -45,22 +48,3 @@ def relabel_first_appearance(labels: np.ndarray) -> np.ndarray:
     rank = np.empty(len(values), dtype=np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(len(values), dtype=np.int64)
     return rank[inverse.reshape(-1)]
-
-
-def check_labels(labels: np.ndarray, n_images: int) -> None:
-    """Raise ``RuntimeError`` if ``labels`` breaks the strategy contract (a bug, not bad input).
-
-    The contract: an ``(n_images,)`` int64 array whose values are exactly ``0..C-1`` for some C.
-    """
-    if not isinstance(labels, np.ndarray) or labels.dtype != np.int64:
-        raise RuntimeError(f"strategy labels must be an int64 numpy array, got {type(labels)}")
-    if labels.shape != (n_images,):
-        raise RuntimeError(f"strategy labels must have shape ({n_images},), got {labels.shape}")
-    if n_images == 0:
-        return
-    if labels.min() != 0:
-        raise RuntimeError(f"strategy labels must start at 0, got min {labels.min()}")
-    counts = np.bincount(labels)
-    if np.any(counts == 0):
-        missing = np.flatnonzero(counts == 0)[:5].tolist()
-        raise RuntimeError(f"strategy labels must be contiguous, missing e.g. {missing}")

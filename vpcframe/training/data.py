@@ -9,6 +9,19 @@ import pytorch_lightning as pl
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from vpcframe.config.schema import DataConfig
+from vpcframe.validation import check_bool, check_int, check_real
+
+
+def validate_data_config(cfg: DataConfig) -> None:
+    """Raise ValueError naming the ``data.*`` key that is out of range (before any work)."""
+    check_int("data.batch_size", cfg.batch_size, 1)
+    check_int("data.eval_batch_size", cfg.eval_batch_size, 1)
+    check_int("data.feature_batch_size", cfg.feature_batch_size, 1)
+    check_int("data.num_workers", cfg.num_workers, 0)
+    check_real("data.val_fraction", cfg.val_fraction, 0.0, 1.0, high_open=True)
+    check_bool("data.augment", cfg.augment)
+
 
 class LabelledImages(Dataset):
     """Items ``(image, label, index)``: image ``(H, W, 3)`` uint8 tensor, label int64 (−1 for
@@ -41,8 +54,7 @@ class TrainValSplit:
 def split_train_val(labels: np.ndarray, val_fraction: float, seed: int) -> TrainValSplit:
     """Seeded random split holding out ``val_fraction`` of the images (at least one per split
     when ``val_fraction > 0`` and there are two or more images)."""
-    if not 0.0 <= val_fraction < 1.0:
-        raise ValueError(f"data.val_fraction must be in [0, 1), got {val_fraction}")
+    check_real("data.val_fraction", val_fraction, 0.0, 1.0, high_open=True)
     n = len(labels)
     order = np.random.default_rng(seed).permutation(n)
     n_val = int(round(val_fraction * n))
@@ -69,10 +81,9 @@ class PlaceDataModule(pl.LightningDataModule):
         seed: int = 0,
     ) -> None:
         super().__init__()
-        if batch_size < 1 or eval_batch_size < 1:
-            raise ValueError("data.batch_size and data.eval_batch_size must be >= 1")
-        if num_workers < 0:
-            raise ValueError(f"data.num_workers must be >= 0, got {num_workers}")
+        check_int("data.batch_size", batch_size, 1)
+        check_int("data.eval_batch_size", eval_batch_size, 1)
+        check_int("data.num_workers", num_workers, 0)
         self.split = split_train_val(train_labels, val_fraction, seed)
         self.train_set = LabelledImages(train_images, train_labels, self.split.train)
         self.val_set = LabelledImages(train_images, train_labels, self.split.val)

@@ -11,6 +11,7 @@ from torch import nn
 
 from vpcframe.config.schema import ModelConfig
 from vpcframe.training.augment import augment_batch
+from vpcframe.validation import check_bool, check_choice, check_int, check_real
 
 OPTIMIZERS = ("adamw", "adam", "sgd")
 SCHEDULERS = ("cosine", "step", "none")
@@ -18,20 +19,19 @@ SCHEDULERS = ("cosine", "step", "none")
 
 def validate_model_config(cfg: ModelConfig) -> None:
     """Raise ValueError naming the ``model.*`` key that is out of range."""
-    if cfg.optimizer not in OPTIMIZERS:
-        raise ValueError(f"model.optimizer must be one of {', '.join(OPTIMIZERS)}, got {cfg.optimizer!r}")
-    if cfg.scheduler not in SCHEDULERS:
-        raise ValueError(f"model.scheduler must be one of {', '.join(SCHEDULERS)}, got {cfg.scheduler!r}")
-    if not cfg.lr > 0:
-        raise ValueError(f"model.lr must be > 0, got {cfg.lr}")
-    if cfg.backbone_lr_scale < 0:
-        raise ValueError(f"model.backbone_lr_scale must be >= 0, got {cfg.backbone_lr_scale}")
-    if cfg.weight_decay < 0:
-        raise ValueError(f"model.weight_decay must be >= 0, got {cfg.weight_decay}")
-    if not 0.0 <= cfg.label_smoothing < 1.0:
-        raise ValueError(f"model.label_smoothing must be in [0, 1), got {cfg.label_smoothing}")
-    if cfg.step_size_epochs < 1:
-        raise ValueError(f"model.step_size_epochs must be >= 1, got {cfg.step_size_epochs}")
+    check_choice("model.optimizer", cfg.optimizer, OPTIMIZERS)
+    check_choice("model.scheduler", cfg.scheduler, SCHEDULERS)
+    check_real("model.lr", cfg.lr, 0.0, low_open=True)
+    check_real("model.backbone_lr_scale", cfg.backbone_lr_scale, 0.0)
+    check_real("model.weight_decay", cfg.weight_decay, 0.0)
+    check_real("model.momentum", cfg.momentum, 0.0, 1.0, high_open=True)
+    check_real("model.label_smoothing", cfg.label_smoothing, 0.0, 1.0, high_open=True)
+    check_int("model.step_size_epochs", cfg.step_size_epochs, 1)
+    check_real("model.gamma", cfg.gamma, 0.0, 1.0, low_open=True)
+    check_bool("model.freeze_backbone", cfg.freeze_backbone)
+    if not all(isinstance(prefix, str) and prefix for prefix in cfg.frozen):
+        raise ValueError(f"model.frozen must be a list of non-empty parameter-name prefixes, "
+                         f"got {list(cfg.frozen)!r}")
 
 
 def freeze_parameters(backbone: nn.Module, prefixes: list[str], freeze_all: bool) -> int:

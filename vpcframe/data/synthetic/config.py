@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Optional
@@ -10,26 +9,10 @@ from typing import Optional
 from vpcframe.data.synthetic.presets import PRESETS, WorldPreset
 from vpcframe.data.synthetic.weather import WEATHERS
 from vpcframe.plugins.contracts import DatasetConfig
+from vpcframe.validation import check_choice, check_int, check_optional_int, check_real
 
 #: Bounds of the rendered image side (pixels).
 MIN_RENDER_PX, MAX_RENDER_PX = 16, 2048
-
-
-def _int(name: str, value: object, low: int, high: int | None = None) -> int:
-    ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
-    if ok and high is not None and value > high:  # type: ignore[operator]
-        ok = False
-    if not ok:
-        want = f"an integer in {low}..{high}" if high is not None else f"an integer >= {low}"
-        raise ValueError(f"dataset.{name} must be {want}, got {value!r}")
-    return int(value)  # type: ignore[arg-type]
-
-
-def _float(name: str, value: object, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or not low < value < high:
-        raise ValueError(f"dataset.{name} must be a number in ({low}, {high}), got {value!r}")
-    return float(value)
 
 
 def _date(name: str, value: object) -> str:
@@ -40,13 +23,6 @@ def _date(name: str, value: object) -> str:
     if not isinstance(value, str) or len(value) != 10:
         raise ValueError(f"dataset.{name} must be a date YYYY-MM-DD, got {value!r}")
     return value
-
-
-def _choice(name: str, value: object, choices: dict) -> str:
-    if value not in choices:
-        raise ValueError(
-            f"dataset.{name} must be one of {', '.join(sorted(choices))}, got {value!r}")
-    return str(value)
 
 
 @dataclass
@@ -87,34 +63,35 @@ class SyntheticConfig(DatasetConfig):
     jpeg_quality: int = 90
 
     def __post_init__(self) -> None:
-        _choice("preset", self.preset, PRESETS)
-        _int("world_seed", self.world_seed, 0)
-        _int("render_width", self.render_width, MIN_RENDER_PX, MAX_RENDER_PX)
-        _int("render_height", self.render_height, MIN_RENDER_PX, MAX_RENDER_PX)
-        self.hfov_deg = _float("hfov_deg", self.hfov_deg, 10.0, 150.0)
+        check_choice("dataset.preset", self.preset, sorted(PRESETS))
+        check_int("dataset.world_seed", self.world_seed, 0)
+        check_int("dataset.render_width", self.render_width, MIN_RENDER_PX, MAX_RENDER_PX)
+        check_int("dataset.render_height", self.render_height, MIN_RENDER_PX, MAX_RENDER_PX)
+        self.hfov_deg = check_real("dataset.hfov_deg", self.hfov_deg, 10.0, 150.0,
+                                   low_open=True, high_open=True)
         _date("train_date", self.train_date)
         _date("test_date", self.test_date)
         if self.train_date == self.test_date:
             raise ValueError(
                 f"dataset.train_date and dataset.test_date must differ (both {self.train_date!r}):"
                 " each session is stored under its date")
-        _choice("train_weather", self.train_weather, WEATHERS)
-        _choice("test_weather", self.test_weather, WEATHERS)
+        check_choice("dataset.train_weather", self.train_weather, sorted(WEATHERS))
+        check_choice("dataset.test_weather", self.test_weather, sorted(WEATHERS))
         for name in ("train_images", "test_images"):
-            if getattr(self, name) is not None:
-                _int(name, getattr(self, name), 10)
+            check_optional_int(f"dataset.{name}", getattr(self, name), 10)
         for name in ("blocks_x", "blocks_y"):
-            if getattr(self, name) is not None:
-                _int(name, getattr(self, name), 1, 40)
+            check_optional_int(f"dataset.{name}", getattr(self, name), 1, 40)
         if self.camera_hz is not None:
-            self.camera_hz = _float("camera_hz", self.camera_hz, 0.0, 60.0)
-        self.gt_hz = _float("gt_hz", self.gt_hz, 0.0, 1000.0)
+            self.camera_hz = check_real("dataset.camera_hz", self.camera_hz, 0.0, 60.0,
+                                        low_open=True, high_open=True)
+        self.gt_hz = check_real("dataset.gt_hz", self.gt_hz, 0.0, 1000.0,
+                                low_open=True, high_open=True)
         rate = self.camera_hz if self.camera_hz is not None else PRESETS[self.preset].camera_hz
         if self.gt_hz < 2 * rate:
             raise ValueError(
                 f"dataset.gt_hz must be at least twice the image rate ({rate} Hz), "
                 f"got {self.gt_hz}")
-        _int("jpeg_quality", self.jpeg_quality, 1, 100)
+        check_int("dataset.jpeg_quality", self.jpeg_quality, 1, 100)
 
     def world_preset(self) -> WorldPreset:
         """The preset with this config's size overrides applied."""

@@ -34,8 +34,8 @@ from tqdm.auto import tqdm
 from vpcframe.data import nclt_layout
 from vpcframe.data.synthetic.camera import Camera
 from vpcframe.data.synthetic.config import SyntheticConfig
-from vpcframe.data.synthetic.preview import sample_places, write_map_picture
 from vpcframe.data.synthetic.presets import WorldPreset
+from vpcframe.data.synthetic.preview import sample_places, write_map_picture
 from vpcframe.data.synthetic.render import Renderer
 from vpcframe.data.synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
 from vpcframe.data.synthetic.weather import WEATHERS

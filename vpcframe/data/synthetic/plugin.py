@@ -7,11 +7,11 @@ import json
 from pathlib import Path
 
 from vpcframe.data.nclt import load_nclt_session
-from vpcframe.data.params import check_int
 from vpcframe.data.synthetic.config import SyntheticConfig
 from vpcframe.data.synthetic.generate import CAMERA, GenerationParams, ensure_world
 from vpcframe.plugins.contracts import Dataset
 from vpcframe.types import SessionPair
+from vpcframe.validation import check_int
 
 #: Sub-folder of the pipeline's cache directory that holds the generated worlds.
 CACHE_SUBDIR = "synthetic"

@@ -143,7 +143,8 @@ def main(argv: list[str] | None = None) -> None:
     for name in args.extractors:
         row = bench_one(name, args.n, args.batch_size, args.repeats)
         print(f"{name}: bare {row['bare']:.0f} img/s, extract {row['extract']:.0f} img/s "
-              f"(ratio {row['ratio']:.3f}, of best {row['ratio_best']:.3f}), cache miss {row['miss']:.0f} img/s "
+              f"(ratio {row['ratio']:.3f}, of best {row['ratio_best']:.3f}), "
+              f"cache miss {row['miss']:.0f} img/s "
               f"(ratio {row['ratio_miss']:.3f})", flush=True)
         rows.append(row)
 

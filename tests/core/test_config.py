@@ -58,7 +58,8 @@ def test_every_plugin_composes_into_its_group(kind, name):
     config = to_plugin_config(cls, node)
     assert isinstance(config, cls.config_class)
     # The stored node carries every field of the plugin's dataclass, with its defaults.
-    assert set(OmegaConf.to_container(node)) == set(OmegaConf.to_container(OmegaConf.structured(cls.config_class)))
+    defaults = OmegaConf.to_container(OmegaConf.structured(cls.config_class))
+    assert set(OmegaConf.to_container(node)) == set(defaults)
 
 
 def test_default_experiment_composition():

@@ -72,7 +72,8 @@ def test_unknown_kind_is_rejected():
 
 
 def test_third_party_distribution_is_found_and_created(plugin_dist):
-    plugin_dist("every-other", "0.3.1", {"vpcframe.strategies": {"every_other": "every_other_mod:EveryOther"}},
+    plugin_dist("every-other", "0.3.1",
+                {"vpcframe.strategies": {"every_other": "every_other_mod:EveryOther"}},
                 {"every_other_mod": THIRD_PARTY_STRATEGY})
     registry = get_registry()
     assert "every_other" in registry.names("strategy")

@@ -24,8 +24,10 @@ def test_flatten_config_dotted_keys():
 
 
 def test_default_run_name_is_readable():
-    assert default_run_name({"strategy": {"name": "location", "K": 100}, "seed": 0}) == "location K=100 seed=0"
-    assert default_run_name({"strategy": {"name": "grid_heading", "M": 10}, "seed": 2}) == "grid_heading seed=2"
+    assert default_run_name({"strategy": {"name": "location", "K": 100}, "seed": 0}) \
+        == "location K=100 seed=0"
+    assert default_run_name({"strategy": {"name": "grid_heading", "M": 10}, "seed": 2}) \
+        == "grid_heading seed=2"
 
 
 def test_job_run_in_sqlite_store(tmp_path):

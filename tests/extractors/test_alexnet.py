@@ -24,7 +24,8 @@ def test_fc6_equals_first_classifier_linear_by_hand(alexnet_file, relu):
     extractor = AlexNetExtractor(
         AlexNetConfig(weights="path", weights_path=str(path), image_size=128, fc6_relu=relu)
     )
-    images = torch.randint(0, 256, (4, 128, 128, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(0))
+    images = torch.randint(0, 256, (4, 128, 128, 3), dtype=torch.uint8,
+                           generator=torch.Generator().manual_seed(0))
     x = extractor.preprocess(images)
     with torch.inference_mode():
         got = extractor.build_descriptor_model()(x)

@@ -34,7 +34,8 @@ def test_resize_only_when_needed_and_round_trip():
     flat = torch.full((1, 20, 10, 3), 77, dtype=torch.uint8)  # constant image stays constant
     resized = normalize_images(flat, 6)
     assert resized.shape == (1, 3, 6, 6)
-    assert torch.allclose(resized, normalize_images(torch.full((1, 6, 6, 3), 77, dtype=torch.uint8), 6), atol=1e-5)
+    uniform = normalize_images(torch.full((1, 6, 6, 3), 77, dtype=torch.uint8), 6)
+    assert torch.allclose(resized, uniform, atol=1e-5)
 
 
 @pytest.mark.parametrize("bad", [torch.zeros((2, 4, 4, 3)), torch.zeros((4, 4, 3), dtype=torch.uint8),

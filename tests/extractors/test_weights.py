@@ -73,7 +73,8 @@ def test_path_fingerprint_changes_with_file_content(tmp_path):
 
 
 def test_backbone_only_checkpoint_loads_but_cannot_classify(tmp_path):
-    path, _ = _saved(tmp_path, _seeded(torchvision.models.alexnet, 3), "trunk.pth", drop_prefix="classifier.6.")
+    path, _ = _saved(tmp_path, _seeded(torchvision.models.alexnet, 3), "trunk.pth",
+                     drop_prefix="classifier.6.")
     extractor = AlexNetExtractor(AlexNetConfig(weights="path", weights_path=str(path)))
     assert extractor.build_descriptor_model() is not None
     with pytest.raises(WeightsMismatchError, match="classifier.6"):

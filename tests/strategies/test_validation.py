@@ -80,7 +80,8 @@ def test_non_numeric_alpha_is_rejected(value):
 def test_k_above_the_number_of_images_is_rejected_by_check_inputs(name):
     strategy = get_registry().create("strategy", {"name": name, "K": 11})
     strategy.check_inputs(11)
-    with pytest.raises(ValueError, match=r"strategy\.K must be <= the number of training images \(10\), got 11"):
+    with pytest.raises(ValueError,
+                       match=r"strategy\.K must be <= the number of training images \(10\), got 11"):
         strategy.check_inputs(10)
 
 

@@ -1,5 +1,5 @@
-"""What the built-in extractors share: the weights fields' validation, preprocessing, seeded construction,
-weights bookkeeping and the fingerprint that keys the feature cache.
+"""What the built-in extractors share: the weights fields' validation, preprocessing, seeded
+construction, weights bookkeeping and the fingerprint that keys the feature cache.
 
 Subclasses provide the architecture-specific parts: :meth:`BaseExtractor.descriptor_options`,
 :meth:`BaseExtractor.weights_identity`, :meth:`BaseExtractor.layer_groups` and the two builders

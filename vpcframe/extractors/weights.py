@@ -97,7 +97,8 @@ def _unwrap_state_dict(obj: Any, source: str) -> dict[str, torch.Tensor]:
     return tensors
 
 
-def load_state_dict_file(path: str | os.PathLike[str], *, what: str = "extractor.weights_path") -> dict[str, torch.Tensor]:
+def load_state_dict_file(path: str | os.PathLike[str], *,
+                         what: str = "extractor.weights_path") -> dict[str, torch.Tensor]:
     """Read a state dict saved with ``torch.save`` (CPU tensors; ``weights_only=True``).
 
     Raises:
@@ -200,7 +201,8 @@ def torchvision_state_dict(weights: Any, *, download: bool) -> dict[str, torch.T
         try:
             return load_state_dict_file(cached, what=f"cached torchvision weights {name}")
         except WeightsFileError as exc:
-            raise WeightsFileError(f"{exc}; delete or replace that file (it may be a broken download)") from None
+            raise WeightsFileError(f"{exc}; delete or replace that file "
+                                   "(it may be a broken download)") from None
     reason = "downloads are disabled (extractor.download=false)"
     if download:
         try:

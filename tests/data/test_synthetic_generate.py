@@ -3,6 +3,7 @@ atomicity and locking."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 import time
@@ -111,6 +112,16 @@ def test_parameters_change_the_key():
     for change in (dict(world_seed=1), dict(train_images=41), dict(render_width=64),
                    dict(test_weather="snow_bare"), dict(jpeg_quality=80)):
         assert _small(**change).key() != base.key(), change
+
+
+def test_the_preset_description_does_not_change_the_key():
+    base = _small()
+    reworded = dataclasses.replace(
+        base, preset=dataclasses.replace(base.preset, description="reworded"))
+    assert reworded.key() == base.key()
+    assert reworded.to_dict()["preset"]["description"] == "reworded"  # still recorded
+    resized = dataclasses.replace(base, preset=dataclasses.replace(base.preset, blocks_x=3))
+    assert resized.key() != base.key()
 
 
 def test_a_half_written_world_is_never_reused(tmp_path):

@@ -86,8 +86,14 @@ class GenerationParams:
         return d
 
     def key(self) -> str:
-        """16 hex digits identifying these parameters (and the generator version)."""
-        blob = json.dumps(self.to_dict(), sort_keys=True, default=str).encode()
+        """16 hex digits identifying these parameters (and the generator version).
+
+        Only what changes the generated files counts: the preset's ``description`` (a line
+        for docs and logs) is left out, so rewording it does not regenerate cached worlds.
+        """
+        d = self.to_dict()
+        d["preset"].pop("description", None)
+        blob = json.dumps(d, sort_keys=True, default=str).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
 
     def folder_name(self) -> str:

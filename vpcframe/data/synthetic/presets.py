@@ -54,7 +54,7 @@ PRESETS: dict[str, WorldPreset] = {
         WorldPreset(
             "nclt_scale", blocks_x=6, blocks_y=9, block_size_m=60.0, train_images=25000,
             test_images=24000, camera_hz=5.0,
-            description="54 blocks, ~25k images per session at 5 Hz (~6 km), like NCLT",
+            description="54 blocks, ~25k images per session at 5 Hz (5-6 km), like NCLT",
         ),
     )
 }

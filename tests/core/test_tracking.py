@@ -11,7 +11,12 @@ from vpcframe.plugins.contracts import check_labels
 from vpcframe.stages.evaluate import score
 from vpcframe.stages.partition import partition_table
 from vpcframe.tracking import names
-from vpcframe.tracking.mlflow_run import ensure_experiment, start_job_run
+from vpcframe.tracking.mlflow_run import (
+    ARTIFACTS_DIRNAME,
+    default_artifact_location,
+    ensure_experiment,
+    start_job_run,
+)
 from vpcframe.tracking.params import MAX_PARAM_LENGTH, default_run_name, flatten_config
 
 
@@ -46,6 +51,50 @@ def test_job_run_in_sqlite_store(tmp_path):
     experiment = client.get_experiment(run.experiment_id)
     assert experiment.tags[names.EXPERIMENT_KIND_TAG] == names.EXPERIMENT_KIND
     assert ensure_experiment(client, "exp-a") == run.experiment_id
+
+
+def test_default_artifact_location_sits_beside_a_sqlite_store(tmp_path, monkeypatch):
+    expected = (tmp_path / "store" / ARTIFACTS_DIRNAME).as_uri()
+    assert default_artifact_location(f"sqlite:///{tmp_path}/store/mlflow.db") == expected
+    monkeypatch.chdir(tmp_path)
+    assert default_artifact_location("sqlite:///store/mlflow.db") == expected  # relative
+    for other in ("sqlite://", "sqlite:///:memory:", "http://127.0.0.1:5000",
+                  "postgresql://u:p@localhost/mlflow", "databricks"):
+        assert default_artifact_location(other) is None, other
+
+
+def test_artifacts_follow_the_store_not_the_working_directory(tmp_path, monkeypatch):
+    elsewhere = tmp_path / "launched-from"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    uri = f"sqlite:///{tmp_path}/store/mlflow.db"
+    run = start_job_run(uri, "exp-art", "time K=3 seed=0")
+    note = tmp_path / "note.txt"
+    note.write_text("hello")
+    run.log_artifact(note, "sub")
+    run.end("FINISHED")
+    assert (tmp_path / "store" / ARTIFACTS_DIRNAME).is_dir()
+    stored = list((tmp_path / "store" / ARTIFACTS_DIRNAME).rglob("note.txt"))
+    assert len(stored) == 1 and stored[0].read_text() == "hello"
+    assert not (elsewhere / "mlruns").exists() and list(elsewhere.iterdir()) == []
+    client = MlflowClient(uri)
+    assert client.list_artifacts(run.run_id, "sub")[0].path == "sub/note.txt"
+
+
+def test_configured_artifact_location_is_used_for_new_experiments_only(tmp_path, monkeypatch,
+                                                                       caplog):
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    run = start_job_run(uri, "exp-conf", "a", artifact_location="my-artifacts")
+    run.end("FINISHED")
+    client = MlflowClient(uri)
+    location = client.get_experiment(run.experiment_id).artifact_location
+    assert location == (tmp_path / "my-artifacts").as_uri()
+    with caplog.at_level("INFO", logger="vpcframe.tracking.mlflow_run"):
+        again = start_job_run(uri, "exp-conf", "b", artifact_location="other")
+    again.end("FINISHED")
+    assert client.get_experiment(again.experiment_id).artifact_location == location
+    assert "keeps its artifacts at" in caplog.text and "other" in caplog.text
 
 
 def test_check_labels_enforces_the_strategy_contract():

@@ -45,6 +45,7 @@ def run_job(cfg: DictConfig) -> float | None:
         run_name=cfg.tracking.run_name or default_run_name(resolved),
         tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir)},
         parent_run_id=parent_run_id_from_env(),
+        artifact_location=cfg.tracking.artifact_location,
     )
     status = "FAILED"
     try:

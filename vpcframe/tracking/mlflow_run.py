@@ -27,11 +27,49 @@ _MAX_PARAMS_PER_BATCH = 100
 _MAX_METRICS_PER_BATCH = 1000
 
 
-def ensure_experiment(client: MlflowClient, name: str) -> str:
-    """The id of experiment ``name``, created if missing, tagged to open on the runs table."""
+#: Folder beside a local SQLite store's database file that holds the artifacts of the
+#: experiments vpcframe creates in that store.
+ARTIFACTS_DIRNAME = "mlartifacts"
+
+
+def default_artifact_location(tracking_uri: str) -> str | None:
+    """Where a new experiment in ``tracking_uri`` keeps its artifacts when
+    ``tracking.artifact_location`` is not set.
+
+    For a local SQLite store (``sqlite:///<path to .db>``): the ``file://`` URI of
+    :data:`ARTIFACTS_DIRNAME` beside the database file, so a store and its artifacts stay
+    together whatever folder a run starts from (MLflow's own default is ``./mlruns`` under
+    the current folder). For an in-memory database and any other store (a tracking server,
+    PostgreSQL): ``None``, i.e. the store's or server's own default.
+    """
+    prefix = "sqlite:///"
+    if not tracking_uri.startswith(prefix):
+        return None
+    path = tracking_uri[len(prefix):].split("?", 1)[0]
+    if path in ("", ":memory:"):
+        return None
+    return (Path(path).expanduser().resolve().parent / ARTIFACTS_DIRNAME).as_uri()
+
+
+def artifact_location_uri(location: str) -> str:
+    """``location`` as an artifact URI: a URI (``s3://...``, ``file://...``) is kept, a
+    filesystem path (relative to the current folder) becomes an absolute ``file://`` URI."""
+    if "://" in location:
+        return location
+    return Path(location).expanduser().resolve().as_uri()
+
+
+def ensure_experiment(client: MlflowClient, name: str,
+                      artifact_location: str | None = None) -> str:
+    """The id of experiment ``name``, created if missing, tagged to open on the runs table.
+
+    ``artifact_location`` (a URI, see :func:`artifact_location_uri`) is where a newly created
+    experiment stores artifacts (``None``: MLflow's default). MLflow fixes it per experiment
+    at creation: an existing experiment keeps its own, which is logged when it differs.
+    """
     experiment = client.get_experiment_by_name(name)
     if experiment is None:
-        experiment_id = client.create_experiment(name)
+        experiment_id = client.create_experiment(name, artifact_location=artifact_location)
     else:
         experiment_id = experiment.experiment_id
         if experiment.lifecycle_stage == "deleted":
@@ -39,6 +77,11 @@ def ensure_experiment(client: MlflowClient, name: str) -> str:
                 f"MLflow experiment {name!r} is deleted; restore it or choose another "
                 f"tracking.experiment"
             )
+        existing = experiment.artifact_location
+        if artifact_location and existing.rstrip("/") != artifact_location.rstrip("/"):
+            log.info("MLflow experiment %r keeps its artifacts at %s (fixed when it was "
+                     "created; %s applies to new experiments)", name, existing,
+                     artifact_location)
     client.set_experiment_tag(experiment_id, names.EXPERIMENT_KIND_TAG, names.EXPERIMENT_KIND)
     return experiment_id
 
@@ -100,10 +143,17 @@ def start_job_run(
     run_name: str,
     tags: Mapping[str, Any] | None = None,
     parent_run_id: str | None = None,
+    artifact_location: str | None = None,
 ) -> JobRun:
-    """Create the job's run (status RUNNING) and tag it with version, commit and parent."""
+    """Create the job's run (status RUNNING) and tag it with version, commit and parent.
+
+    ``artifact_location`` is ``tracking.artifact_location`` (a path or URI; ``None``:
+    :func:`default_artifact_location`), used when the experiment has to be created.
+    """
     client = MlflowClient(tracking_uri=tracking_uri)
-    experiment_id = ensure_experiment(client, experiment)
+    location = (artifact_location_uri(artifact_location) if artifact_location
+                else default_artifact_location(tracking_uri))
+    experiment_id = ensure_experiment(client, experiment, location)
     all_tags = {names.VERSION_TAG: __version__, names.SOURCE_NAME_TAG: "vpcframe"}
     commit = source_git_commit()
     if commit:

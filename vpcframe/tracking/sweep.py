@@ -36,6 +36,7 @@ class MlflowSweepCallback(Callback):
             experiment=str(config.tracking.experiment),
             run_name=f"sweep {overrides}" if overrides else "sweep",
             tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides},
+            artifact_location=config.tracking.get("artifact_location"),
         )
         run.log_params({"sweep.overrides": overrides or "(none)"})
         self._client, self._run_id = run.client, run.run_id

@@ -93,7 +93,7 @@ def test_smoke_run_tracks_params_metrics_tags_and_artifacts(smoke_run):
 
     # artifacts live beside the SQLite store under paths.outputs, not in ./mlruns of the
     # folder the command ran from
-    assert run.info.artifact_uri.startswith((outputs / "mlartifacts").as_uri() + "/")
+    assert run.info.artifact_uri.startswith((outputs / "mlartifacts" / "vpcframe").as_uri() + "/")
     assert not (outputs.parent / "mlruns").exists()
     local = Path(client.download_artifacts(run.info.run_id, "", str(outputs.parent / "dl")))
     config = yaml.safe_load((local / names.CONFIG_ARTIFACT).read_text())

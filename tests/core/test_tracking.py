@@ -54,13 +54,16 @@ def test_job_run_in_sqlite_store(tmp_path):
 
 
 def test_default_artifact_location_sits_beside_a_sqlite_store(tmp_path, monkeypatch):
-    expected = (tmp_path / "store" / ARTIFACTS_DIRNAME).as_uri()
-    assert default_artifact_location(f"sqlite:///{tmp_path}/store/mlflow.db") == expected
+    expected = (tmp_path / "store" / ARTIFACTS_DIRNAME / "vpcframe").as_uri()
+    assert default_artifact_location(f"sqlite:///{tmp_path}/store/mlflow.db",
+                                      "vpcframe") == expected
     monkeypatch.chdir(tmp_path)
-    assert default_artifact_location("sqlite:///store/mlflow.db") == expected  # relative
+    assert default_artifact_location("sqlite:///store/mlflow.db", "vpcframe") == expected
+    odd = default_artifact_location("sqlite:///store/mlflow.db", "../my runs/NCLT 2012")
+    assert odd == (tmp_path / "store" / ARTIFACTS_DIRNAME / "_my_runs_NCLT_2012").as_uri()
     for other in ("sqlite://", "sqlite:///:memory:", "http://127.0.0.1:5000",
                   "postgresql://u:p@localhost/mlflow", "databricks"):
-        assert default_artifact_location(other) is None, other
+        assert default_artifact_location(other, "vpcframe") is None, other
 
 
 def test_artifacts_follow_the_store_not_the_working_directory(tmp_path, monkeypatch):
@@ -73,8 +76,8 @@ def test_artifacts_follow_the_store_not_the_working_directory(tmp_path, monkeypa
     note.write_text("hello")
     run.log_artifact(note, "sub")
     run.end("FINISHED")
-    assert (tmp_path / "store" / ARTIFACTS_DIRNAME).is_dir()
-    stored = list((tmp_path / "store" / ARTIFACTS_DIRNAME).rglob("note.txt"))
+    assert (tmp_path / "store" / ARTIFACTS_DIRNAME / "exp-art").is_dir()
+    stored = list((tmp_path / "store" / ARTIFACTS_DIRNAME / "exp-art").rglob("note.txt"))
     assert len(stored) == 1 and stored[0].read_text() == "hello"
     assert not (elsewhere / "mlruns").exists() and list(elsewhere.iterdir()) == []
     client = MlflowClient(uri)

@@ -26,10 +26,10 @@ class TrackingConfig:
     experiment: str = "vpcframe"
     #: Run name; ``None`` gives ``"<strategy> K=<K> seed=<seed>"``.
     run_name: Optional[str] = None
-    #: Where a newly created experiment stores artifacts (plots, CSVs, checkpoints' configs):
-    #: a path or a URI (``s3://...``). ``None``: ``mlartifacts/`` beside a local SQLite
-    #: database, the server's default for any other store. MLflow fixes it per experiment
-    #: when the experiment is created.
+    #: Where a newly created experiment stores its runs' artifacts (config, partition, plots):
+    #: a path or a URI (``s3://...``). ``None``: ``mlartifacts/<experiment>`` beside a local
+    #: SQLite database, the server's default for any other store. MLflow fixes it per
+    #: experiment when the experiment is created.
     artifact_location: Optional[str] = None
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import subprocess
 import time
 from dataclasses import dataclass
@@ -32,15 +33,16 @@ _MAX_METRICS_PER_BATCH = 1000
 ARTIFACTS_DIRNAME = "mlartifacts"
 
 
-def default_artifact_location(tracking_uri: str) -> str | None:
-    """Where a new experiment in ``tracking_uri`` keeps its artifacts when
+def default_artifact_location(tracking_uri: str, experiment: str) -> str | None:
+    """Where a new experiment ``experiment`` in ``tracking_uri`` keeps its artifacts when
     ``tracking.artifact_location`` is not set.
 
     For a local SQLite store (``sqlite:///<path to .db>``): the ``file://`` URI of
-    :data:`ARTIFACTS_DIRNAME` beside the database file, so a store and its artifacts stay
-    together whatever folder a run starts from (MLflow's own default is ``./mlruns`` under
-    the current folder). For an in-memory database and any other store (a tracking server,
-    PostgreSQL): ``None``, i.e. the store's or server's own default.
+    ``<ARTIFACTS_DIRNAME>/<experiment>`` beside the database file (characters other than
+    letters, digits, ``.``, ``_`` and ``-`` in the name become ``_``), so a store and its
+    artifacts stay together whatever folder a run starts from (MLflow's own default is
+    ``./mlruns`` under the current folder). For an in-memory database and any other store (a
+    tracking server, PostgreSQL): ``None``, i.e. the store's or server's own default.
     """
     prefix = "sqlite:///"
     if not tracking_uri.startswith(prefix):
@@ -48,7 +50,8 @@ def default_artifact_location(tracking_uri: str) -> str | None:
     path = tracking_uri[len(prefix):].split("?", 1)[0]
     if path in ("", ":memory:"):
         return None
-    return (Path(path).expanduser().resolve().parent / ARTIFACTS_DIRNAME).as_uri()
+    folder = re.sub(r"[^A-Za-z0-9._-]", "_", experiment).strip(".") or "_"
+    return (Path(path).expanduser().resolve().parent / ARTIFACTS_DIRNAME / folder).as_uri()
 
 
 def artifact_location_uri(location: str) -> str:
@@ -152,7 +155,7 @@ def start_job_run(
     """
     client = MlflowClient(tracking_uri=tracking_uri)
     location = (artifact_location_uri(artifact_location) if artifact_location
-                else default_artifact_location(tracking_uri))
+                else default_artifact_location(tracking_uri, experiment))
     experiment_id = ensure_experiment(client, experiment, location)
     all_tags = {names.VERSION_TAG: __version__, names.SOURCE_NAME_TAG: "vpcframe"}
     commit = source_git_commit()

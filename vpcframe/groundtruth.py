@@ -20,14 +20,12 @@ yet certain (every neighbour returned failed the heading test, or a tie may lie 
 
 from __future__ import annotations
 
-import math
-import numbers
-
 import numpy as np
 from scipy.spatial import cKDTree
 
 from vpcframe.geometry import heading_difference_deg
 from vpcframe.types import Poses
+from vpcframe.validation import check_real
 
 #: A candidate's heading difference may exceed ``max_heading_deg`` by this much (degrees).
 HEADING_TOLERANCE_DEG = 1e-9
@@ -75,9 +73,7 @@ def match_to_training(
         ValueError: a bound is negative or not finite, or a pose is not finite.
     """
     for key, value in (("max_heading_deg", max_heading_deg), ("max_distance_m", max_distance_m)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) \
-                or not math.isfinite(value) or value < 0:
-            raise ValueError(f"gt.{key} must be a finite number >= 0, got {value!r}")
+        check_real(f"gt.{key}", value, 0.0)
     _check(train, "train")
     _check(test, "test")
     out = np.full(len(test), -1, dtype=np.int64)

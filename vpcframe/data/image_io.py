@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from vpcframe.data.errors import BadImageError
+from vpcframe.validation import check_int
 
 #: File suffixes (lower case) decoded with tifffile first.
 TIFF_SUFFIXES = (".tif", ".tiff")
@@ -114,9 +115,7 @@ class ImageTransform:
     resample: str = "bilinear"
 
     def __post_init__(self) -> None:
-        size = self.image_size
-        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
-            raise ValueError(f"image_size must be an integer >= 1, got {self.image_size!r}")
+        check_int("image_size", self.image_size, 1)
         if self.rotate_cw not in (0, 90, 180, 270):
             raise ValueError(f"rotate_cw must be one of 0, 90, 180, 270, got {self.rotate_cw!r}")
         if self.resample not in RESAMPLE_NAMES:

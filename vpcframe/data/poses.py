@@ -11,6 +11,7 @@ import numpy as np
 
 from vpcframe.geometry import wrap_angle
 from vpcframe.types import Poses
+from vpcframe.validation import check_int
 
 
 @dataclass(frozen=True)
@@ -134,8 +135,7 @@ def subsample_indices(poses: Poses, every_nth: int = 1, min_distance_m: float = 
     Raises:
         ValueError: ``every_nth < 1`` or ``min_distance_m`` negative or not finite.
     """
-    if isinstance(every_nth, bool) or not isinstance(every_nth, (int, np.integer)) or every_nth < 1:
-        raise ValueError(f"every_nth must be an integer >= 1, got {every_nth!r}")
+    check_int("every_nth", every_nth, 1)
     if not np.isfinite(min_distance_m) or min_distance_m < 0:
         raise ValueError(f"min_distance_m must be a finite number >= 0, got {min_distance_m!r}")
     index = np.arange(0, len(poses), int(every_nth), dtype=np.int64)

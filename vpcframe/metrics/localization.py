@@ -21,7 +21,6 @@ error <= t.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 from typing import List
 
@@ -29,6 +28,7 @@ import numpy as np
 
 from vpcframe.metrics.context import context_medoids, context_top_classes
 from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig
+from vpcframe.validation import check_int, is_real
 
 
 @dataclass
@@ -47,20 +47,14 @@ class LocalizationConfig(MetricConfig):
         values = list(self.thresholds_m)
         if (
             not values
-            or not all(_is_real(t) and math.isfinite(t) and t > 0 for t in values)
+            or not all(is_real(t) and math.isfinite(t) and t > 0 for t in values)
             or len({float(t) for t in values}) != len(values)
         ):
             raise ValueError(
                 f"{prefix}.thresholds_m must be a non-empty list of distinct finite numbers > 0 "
                 f"(metres), got {self.thresholds_m!r}"
             )
-        best_of = self.best_of
-        if isinstance(best_of, bool) or not isinstance(best_of, numbers.Integral) or best_of < 1:
-            raise ValueError(f"{prefix}.best_of must be an integer >= 1, got {best_of!r}")
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+        check_int(f"{prefix}.best_of", self.best_of, 1)
 
 
 def threshold_key(threshold_m: float) -> str:

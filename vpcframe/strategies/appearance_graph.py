@@ -32,7 +32,7 @@ from vpcframe.strategies.labels import relabel_first_appearance
 from vpcframe.strategies.progress import stages
 from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
-from vpcframe.validation import check_choice, check_int, check_optional_int, check_real
+from vpcframe.validation import check_bool, check_choice, check_int, check_optional_int, check_real
 
 log = logging.getLogger(__name__)
 
@@ -69,8 +69,7 @@ class AppearanceGraphConfig(CountConfig):
         check_real(key("heading_scale_m"), self.heading_scale_m, 0.0)
         check_choice(key("linkage"), self.linkage, LINKAGES)
         check_optional_int(key("pca_dim"), self.pca_dim, 1)
-        if not isinstance(self.normalize, bool):
-            raise ValueError(f"strategy.normalize must be true or false, got {self.normalize!r}")
+        check_bool(key("normalize"), self.normalize)
         check_int(key("max_segments"), self.max_segments, 2)
 
 

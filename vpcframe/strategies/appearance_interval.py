@@ -29,7 +29,7 @@ from vpcframe.strategies.merge import merge_small_neighbours
 from vpcframe.strategies.progress import stages
 from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
-from vpcframe.validation import check_choice, check_int, check_optional_int
+from vpcframe.validation import check_bool, check_choice, check_int, check_optional_int
 
 log = logging.getLogger(__name__)
 
@@ -70,8 +70,7 @@ class AppearanceIntervalConfig(CountConfig):
         check_int(key("n_appearance"), self.n_appearance, 1)
         check_int(key("min_class_size"), self.min_class_size, 1)
         check_optional_int(key("pca_dim"), self.pca_dim, 1)
-        if not isinstance(self.normalize, bool):
-            raise ValueError(f"strategy.normalize must be true or false, got {self.normalize!r}")
+        check_bool(key("normalize"), self.normalize)
         check_choice(key("kmeans"), self.kmeans, KMEANS_ALGORITHMS)
         check_int(key("minibatch_above"), self.minibatch_above, 1)
         check_int(key("n_init"), self.n_init, 1)

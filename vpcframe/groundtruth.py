@@ -1,4 +1,4 @@
-"""Ground truth of test images (SPEC.md, "Ground truth of a test image").
+"""Ground truth of test images (docs/METHOD.md, section 3).
 
 For a test image, the candidates are the training images whose heading differs from its own by
 at most ``max_heading_deg`` (the difference wrapped to [0°, 180°], so 179° and -179° are 2°

@@ -1,4 +1,4 @@
-"""Ground truth of test images: hand-worked cases of SPEC.md's rule and brute-force comparison."""
+"""Ground truth of test images: hand-worked cases of the rule in docs/METHOD.md and brute-force comparison."""
 
 from __future__ import annotations
 

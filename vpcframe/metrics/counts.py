@@ -1,4 +1,4 @@
-"""How many test images were scored (SPEC.md: |V| and the number of invalid images)."""
+"""How many test images were scored (docs/METHOD.md, section 5: |V| and the number of invalid images)."""
 
 from __future__ import annotations
 

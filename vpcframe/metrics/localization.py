@@ -1,4 +1,4 @@
-"""Localization error: a metric that is fair across partitions (beyond the paper, SPEC.md).
+"""Localization error: a metric that is fair across partitions (beyond the paper, docs/METHOD.md section 5).
 
 Each class is mapped to a position, the medoid of its training images' positions
 (:mod:`vpcframe.metrics.medoids`). A test image's error is the Euclidean distance in metres from

@@ -1,4 +1,4 @@
-"""Test cross-entropy of the classifier (SPEC.md ``loss``)."""
+"""Test cross-entropy of the classifier (docs/METHOD.md, section 5: ``loss``)."""
 
 from __future__ import annotations
 

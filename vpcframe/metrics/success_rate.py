@@ -1,4 +1,4 @@
-"""Success rate (SR@X) and normalized success rate (NSR@X) of SPEC.md.
+"""Success rate (SR@X) and normalized success rate (NSR@X) of docs/METHOD.md (section 5).
 
 With V the valid test images, gt_n the ground-truth class of image n, top_X(n) its X best
 classes and |C(c)| the number of training images of class c:

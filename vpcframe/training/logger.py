@@ -9,8 +9,9 @@ from pytorch_lightning.utilities import rank_zero_only
 class SharedRunMLFlowLogger(MLFlowLogger):
     """Logs Lightning's ``train/``/``val/`` curves into an existing run.
 
-    The run is created in the launching process before training (so spawned DDP ranks log into
-    the same run, see NOTES.md) and terminated by vpcframe after evaluation; Lightning's own
+    The run is created in the launching process before training, so that spawned DDP ranks log
+    into the same run (a logger left to create its own run leaves two RUNNING runs without
+    metrics under ``ddp_spawn``), and terminated by vpcframe after evaluation; Lightning's own
     ``finalize`` must therefore not mark it FINISHED half-way.
     """
 

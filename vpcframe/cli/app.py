@@ -19,7 +19,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from vpcframe.config.store import register_configs
 from vpcframe.tracking import names
+from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics, config_hash
 from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
+from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.params import default_run_name, flatten_config
 
 log = logging.getLogger("vpcframe")
@@ -28,14 +30,22 @@ log = logging.getLogger("vpcframe")
 def run_job(cfg: DictConfig) -> float | None:
     """One Hydra job: validate, open the MLflow run, run the experiment, end the run.
 
-    Returns ``test/sr_top5`` (for Hydra sweepers that optimise a value) when it was computed.
+    Returns the value of ``tracking.objective`` (default ``test/sr_top5``; always to maximise)
+    for Hydra sweepers. With ``tracking.skip_completed`` a job whose config already has a
+    FINISHED run returns that run's objective without running (``vpcframe.tracking.completed``).
     """
     from vpcframe.pipeline import build_parts, run_experiment
 
     hydra_cfg = HydraConfig.get()
     job_dir = Path(hydra_cfg.runtime.output_dir)
     resolved = OmegaConf.to_container(cfg, resolve=True)
+    objective = parse_objective(cfg.tracking.objective)
     parts = build_parts(cfg)  # every parameter checked before the run exists
+    digest = config_hash(resolved)
+    if cfg.tracking.skip_completed:
+        done = completed_metrics(str(cfg.tracking.uri), str(cfg.tracking.experiment), digest)
+        if done is not None:
+            return objective.value(done)
 
     overrides = " ".join(hydra_cfg.overrides.task)
     (job_dir / names.CONFIG_ARTIFACT).write_text(OmegaConf.to_yaml(resolved))
@@ -43,7 +53,8 @@ def run_job(cfg: DictConfig) -> float | None:
         tracking_uri=str(cfg.tracking.uri),
         experiment=str(cfg.tracking.experiment),
         run_name=cfg.tracking.run_name or default_run_name(resolved),
-        tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir)},
+        tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
+              CONFIG_HASH_TAG: digest},
         parent_run_id=parent_run_id_from_env(),
         artifact_location=cfg.tracking.artifact_location,
     )
@@ -61,7 +72,7 @@ def run_job(cfg: DictConfig) -> float | None:
         raise
     finally:
         run.end(status)
-    return metrics.get("test/sr_top5")
+    return objective.value(metrics)
 
 
 @hydra.main(version_base="1.3", config_path="pkg://vpcframe.conf", config_name="config")

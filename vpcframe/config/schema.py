@@ -31,6 +31,18 @@ class TrackingConfig:
     #: SQLite database, the server's default for any other store. MLflow fixes it per
     #: experiment when the experiment is created.
     artifact_location: Optional[str] = None
+    #: Skip a job whose resolved config already has a FINISHED run in the experiment (its
+    #: metrics are returned to the sweeper): rerun an interrupted sweep's command to resume it.
+    #: See ``vpcframe/tracking/completed.py`` for what the config comparison leaves out.
+    skip_completed: bool = False
+    #: The value a job returns to a Hydra sweeper (always maximised): a logged metric key,
+    #: ``-`` in front to negate it, e.g. ``-test/loc_median_m``.
+    objective: str = "test/sr_top5"
+    #: At the end of a multirun, make ``vpcframe-report``'s table of the sweep's runs and log it
+    #: to the sweep's parent run under ``report/`` (files also in ``<sweep dir>/report``).
+    report_at_end: bool = False
+    #: ``--group-by`` keys of that report (mean ± std over the other runs, e.g. the seeds).
+    report_group_by: List[str] = field(default_factory=lambda: ["strategy"])
 
 
 @dataclass

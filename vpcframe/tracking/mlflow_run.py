@@ -17,6 +17,7 @@ from mlflow.tracking import MlflowClient
 
 from vpcframe import __version__
 from vpcframe.tracking import names
+from vpcframe.tracking.store import prepare_store
 
 log = logging.getLogger(__name__)
 
@@ -153,10 +154,10 @@ def start_job_run(
     ``artifact_location`` is ``tracking.artifact_location`` (a path or URI; ``None``:
     :func:`default_artifact_location`), used when the experiment has to be created.
     """
-    client = MlflowClient(tracking_uri=tracking_uri)
     location = (artifact_location_uri(artifact_location) if artifact_location
                 else default_artifact_location(tracking_uri, experiment))
-    experiment_id = ensure_experiment(client, experiment, location)
+    experiment_id = prepare_store(tracking_uri, experiment, location)  # under a file lock
+    client = MlflowClient(tracking_uri=tracking_uri)
     all_tags = {names.VERSION_TAG: __version__, names.SOURCE_NAME_TAG: "vpcframe"}
     commit = source_git_commit()
     if commit:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import logging
 import os
+from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
@@ -23,6 +24,13 @@ class MlflowSweepCallback(Callback):
     Jobs find the parent through the ``VPCFRAME_MLFLOW_PARENT_RUN_ID`` environment variable,
     which launchers' worker processes inherit. The parent ends FAILED if any child failed (or if
     the sweep aborts before ``on_multirun_end``), FINISHED otherwise.
+
+    Creating the parent run prepares the store and the experiment once, under a file lock
+    (:func:`vpcframe.tracking.store.prepare_store`, via ``start_job_run``), before any job
+    starts, so parallel jobs find both ready. With ``tracking.report_at_end=true`` the
+    ``vpcframe-report`` table of the sweep's children (grouped by ``tracking.report_group_by``)
+    is written to ``<sweep dir>/report`` and logged to the parent run under ``report/`` at
+    ``on_multirun_end``.
     """
 
     def __init__(self) -> None:
@@ -30,6 +38,8 @@ class MlflowSweepCallback(Callback):
         self._run_id: str | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        if config.tracking.get("report_at_end"):
+            _report_options(config, "check")  # a bad group-by key fails before any job runs
         overrides = " ".join(config.hydra.overrides.task)
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
@@ -45,7 +55,23 @@ class MlflowSweepCallback(Callback):
         log.info("MLflow parent run %s for this sweep", run.run_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        if config.tracking.get("report_at_end") and self._run_id is not None:
+            self._report(config, self._run_id)
         self._end(aborted=False)
+
+    def _report(self, config: DictConfig, run_id: str) -> None:
+        """Build the sweep's report on its parent run; a sweep without finished children (all
+        skipped, or all failed) gets a warning instead."""
+        from vpcframe.report.build import build_report
+        from vpcframe.report.runs import ReportError
+
+        try:
+            report = build_report(_report_options(config, run_id))
+        except ReportError as exc:
+            log.warning("no sweep report: %s", exc)
+            return
+        log.info("sweep report (logged to parent run %s under report/, files in %s):\n%s",
+                 run_id, report.files[0].parent, report.text)
 
     def _end(self, aborted: bool) -> None:
         if self._client is None or self._run_id is None:
@@ -59,3 +85,19 @@ class MlflowSweepCallback(Callback):
         )
         failed = aborted or any(child.info.status != "FINISHED" for child in children)
         client.set_terminated(run_id, "FAILED" if failed else "FINISHED")
+
+
+def _report_options(config: DictConfig, parent_run: str) -> Any:
+    """``ReportOptions`` of the sweep report (validates ``tracking.report_group_by``)."""
+    from vpcframe.report.build import ReportOptions
+    from vpcframe.report.columns import check_group_keys
+
+    group_by = list(config.tracking.get("report_group_by") or [])
+    check_group_keys(group_by, "tracking.report_group_by")
+    return ReportOptions(
+        tracking_uri=str(config.tracking.uri),
+        experiment=str(config.tracking.experiment),
+        parent_run=parent_run,
+        group_by=group_by,
+        out_dir=Path(str(config.hydra.sweep.dir)) / "report",
+    )

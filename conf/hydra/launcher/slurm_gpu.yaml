@@ -1,0 +1,17 @@
+# SLURM through submitit, GPU jobs: one node, one task per GPU (tasks_per_node = gpus_per_node =
+# trainer.devices), which is what Lightning's DDP expects under SLURM. Use with trainer=gpu (one
+# GPU) or trainer=ddp trainer.devices=N:
+#   vpcframe -m hydra/launcher=slurm_gpu hydra.launcher.partition=gpu trainer=ddp trainer.devices=2 \
+#     strategy=time,location
+defaults:
+  - submitit_slurm
+
+partition: null
+timeout_min: 240
+nodes: 1
+tasks_per_node: ${trainer.devices}
+gpus_per_node: ${trainer.devices}
+cpus_per_task: 8
+mem_gb: 64
+array_parallelism: 16
+setup: []

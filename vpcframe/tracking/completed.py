@@ -1,0 +1,81 @@
+"""Finding a job that already ran (``tracking.skip_completed``).
+
+Every job's run is tagged ``vpcframe.config_hash``: a hash of its resolved config without the
+sections that do not change results (:data:`EXCLUDED_KEYS`: where outputs, caches and the
+tracking store live, the progress bar). With ``tracking.skip_completed=true`` a job whose hash
+already has a FINISHED run in the experiment is not run again: its metrics are read from that
+run and returned to the sweeper, so an interrupted sweep resumes by running the same command.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from typing import Any, Mapping
+
+from mlflow.entities import Run
+from mlflow.tracking import MlflowClient
+
+from vpcframe.tracking.store import sqlite_path
+
+log = logging.getLogger(__name__)
+
+#: Run tag holding :func:`config_hash` of the job's resolved config.
+CONFIG_HASH_TAG = "vpcframe.config_hash"
+
+#: Dotted keys left out of the hash: they say where things go, not what is computed.
+EXCLUDED_KEYS = ("paths", "tracking", "trainer.enable_progress_bar")
+
+
+def _without(config: Mapping[str, Any], dotted: str) -> dict[str, Any]:
+    head, _, rest = dotted.partition(".")
+    out = dict(config)
+    if head not in out:
+        return out
+    if not rest:
+        del out[head]
+    elif isinstance(out[head], Mapping):
+        out[head] = _without(out[head], rest)
+    return out
+
+
+def config_hash(resolved: Mapping[str, Any]) -> str:
+    """The first 24 hex digits of the SHA-256 of ``resolved`` (a plain, resolved config) as
+    canonical JSON, without :data:`EXCLUDED_KEYS`. Equal configs give equal hashes whatever
+    their key order."""
+    trimmed: dict[str, Any] = dict(resolved)
+    for dotted in EXCLUDED_KEYS:
+        trimmed = _without(trimmed, dotted)
+    text = json.dumps(trimmed, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def find_completed_run(client: MlflowClient, experiment_id: str, digest: str) -> Run | None:
+    """The most recent FINISHED run of ``experiment_id`` tagged with ``digest``, or ``None``."""
+    runs = client.search_runs(
+        [experiment_id],
+        filter_string=f"tags.`{CONFIG_HASH_TAG}` = '{digest}' and attributes.status = 'FINISHED'",
+        order_by=["attributes.start_time DESC"],
+        max_results=1,
+    )
+    return runs[0] if runs else None
+
+
+def completed_metrics(tracking_uri: str, experiment: str, digest: str) -> dict[str, float] | None:
+    """The metrics of the latest FINISHED run of ``experiment`` whose config hash is ``digest``
+    (the run found is logged), or ``None`` when there is none (or no such experiment yet)."""
+    database = sqlite_path(tracking_uri)
+    if database is not None and not database.exists():
+        return None  # no store yet (and opening it here would create it outside the lock)
+    client = MlflowClient(tracking_uri=tracking_uri)
+    found = client.get_experiment_by_name(experiment)
+    if found is None:
+        return None
+    run = find_completed_run(client, found.experiment_id, digest)
+    if run is None:
+        return None
+    log.info("skipping this job: its config (hash %s) already has the FINISHED run %s (%s) in "
+             "experiment %r; returning that run's metrics (tracking.skip_completed=true)",
+             digest, run.info.run_id, run.info.run_name, experiment)
+    return dict(run.data.metrics)

@@ -1,0 +1,82 @@
+"""Preparing an MLflow store once, before parallel jobs write to it.
+
+A fresh SQLite store is created by the first client that opens it (MLflow runs its schema
+migrations then), and an experiment by the first run that names it. When two launcher
+processes (joblib workers, submitit or SLURM jobs) do either at the same moment, one of them
+fails ("database is locked", "table already exists", a unique-constraint error on the
+experiment name). :func:`prepare_store` does both under an inter-process file lock: the sweep
+callback calls it before any job starts, and every job's run start calls it again (then it only
+reads the experiment back, a few milliseconds under the lock).
+
+The lock file of a ``sqlite:///<path>`` store is ``<path>.lock`` beside the database (so it works
+across processes and, on a shared file system, across the nodes of a cluster). For any other
+store (a tracking server, PostgreSQL) the server serialises writes; the lock is then a file in
+the temporary folder keyed by the URI, which only orders the processes of one machine, and an
+experiment created meanwhile by another machine is read back instead of failing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import tempfile
+from pathlib import Path
+from urllib.parse import unquote
+
+from filelock import FileLock
+from mlflow.exceptions import MlflowException
+from mlflow.tracking import MlflowClient
+
+log = logging.getLogger(__name__)
+
+#: Seconds a process waits for another one preparing the same store.
+LOCK_TIMEOUT_S = 600.0
+
+_SQLITE_PREFIX = "sqlite:///"
+
+
+def sqlite_path(tracking_uri: str) -> Path | None:
+    """The database file of a ``sqlite:///`` URI (``None`` for other URIs and ``:memory:``)."""
+    if not tracking_uri.startswith(_SQLITE_PREFIX):
+        return None
+    path = unquote(tracking_uri[len(_SQLITE_PREFIX):].split("?", 1)[0])
+    if path in ("", ":memory:"):
+        return None
+    return Path(path).expanduser().resolve()
+
+
+def lock_path(tracking_uri: str) -> Path:
+    """The lock file that serialises the preparation of ``tracking_uri``."""
+    database = sqlite_path(tracking_uri)
+    if database is not None:
+        return database.with_name(database.name + ".lock")
+    digest = hashlib.sha256(tracking_uri.encode()).hexdigest()[:16]
+    return Path(tempfile.gettempdir()) / f"vpcframe-mlflow-{digest}.lock"
+
+
+def prepare_store(tracking_uri: str, experiment: str, artifact_location: str | None = None) -> str:
+    """Open (create, migrate) the store of ``tracking_uri`` and make sure ``experiment`` exists,
+    under the store's file lock; return the experiment id.
+
+    ``artifact_location`` is the artifact URI a newly created experiment gets (see
+    :func:`vpcframe.tracking.mlflow_run.ensure_experiment`).
+    """
+    from vpcframe.tracking.mlflow_run import ensure_experiment  # that module calls this one
+
+    database = sqlite_path(tracking_uri)
+    if database is not None:
+        database.parent.mkdir(parents=True, exist_ok=True)
+    lock = lock_path(tracking_uri)
+    with FileLock(str(lock), timeout=LOCK_TIMEOUT_S):
+        client = MlflowClient(tracking_uri=tracking_uri)
+        try:
+            experiment_id = ensure_experiment(client, experiment, artifact_location)
+        except MlflowException:
+            # Created by a process this lock does not order (another machine): read it back.
+            found = client.get_experiment_by_name(experiment)
+            if found is None:
+                raise
+            experiment_id = found.experiment_id
+    log.debug("MLflow store %s prepared (experiment %r = %s)", tracking_uri, experiment,
+              experiment_id)
+    return experiment_id

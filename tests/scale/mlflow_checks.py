@@ -33,7 +33,9 @@ def sweeps(uri: str, experiment: str = "vpcframe") -> list[Sweep]:
     for parent in parents:
         children = [r for r in runs if r.data.tags.get(names.PARENT_RUN_TAG) == parent.info.run_id]
         out.append(Sweep(client, parent, children))
-    assert sum(len(s.children) for s in out) + len(parents) == len(runs), "runs outside a sweep"
+    inside = {r.info.run_id for s in out for r in [s.parent, *s.children]}
+    outside = [(r.info.run_name, r.info.status, r.data.tags) for r in runs if r.info.run_id not in inside]
+    assert not outside, f"runs outside a sweep: {outside}"
     return out
 
 

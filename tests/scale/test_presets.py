@@ -154,3 +154,24 @@ def test_processes_starting_runs_at_once_on_a_fresh_sqlite_store(tmp_path):
     assert len(experiments) == 1
     runs = client.search_runs([experiments[0].experiment_id])
     assert len(runs) == 8 and {r.info.status for r in runs} == {"FINISHED"}
+
+
+def test_a_sweep_that_cannot_start_stops_before_any_job(tmp_path):
+    """Hydra only warns when a callback raises; the sweep callback stops the sweep instead."""
+    from conftest import TINY, run_vpcframe
+
+    outputs = tmp_path / "outputs"
+    proc = run_vpcframe(["-m", *TINY, "strategy=time,location", "tracking.report_at_end=true",
+                         "tracking.report_group_by=[seed]"], outputs, tmp_path / "cache", timeout=300)
+    assert proc.returncode != 0
+    assert "the sweep cannot start: tracking.report_group_by must be a list of" in proc.stderr
+    assert not list(outputs.glob("multiruns/*/*/0"))  # no job started
+    assert not (tmp_path / "cache").exists()
+
+
+def test_sweep_run_names_fit_mlflow_sql_stores():
+    from vpcframe.tracking.sweep import MAX_RUN_NAME_LENGTH, _run_name
+
+    assert _run_name("") == "sweep" and _run_name("seed=0,1") == "sweep seed=0,1"
+    long = _run_name("paths.outputs=/" + "x" * 400)
+    assert len(long) == MAX_RUN_NAME_LENGTH == 250 and long.endswith("...")

@@ -17,6 +17,9 @@ from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
 
 log = logging.getLogger(__name__)
 
+#: Longest run name MLflow's SQL stores keep (``VARCHAR(250)``; PostgreSQL rejects longer ones).
+MAX_RUN_NAME_LENGTH = 250
+
 
 class MlflowSweepCallback(Callback):
     """Creates the parent run at ``on_multirun_start`` and ends it at ``on_multirun_end``.
@@ -38,13 +41,22 @@ class MlflowSweepCallback(Callback):
         self._run_id: str | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        # Hydra turns a callback's exception into a warning and runs the jobs anyway (without
+        # a parent run, or with a report that cannot be made): stop the sweep instead.
+        try:
+            self._start(config)
+        except Exception as exc:
+            log.error("the sweep cannot start: %s", exc)
+            raise SystemExit(f"vpcframe: error: the sweep cannot start: {exc}") from exc
+
+    def _start(self, config: DictConfig) -> None:
         if config.tracking.get("report_at_end"):
             _report_options(config, "check")  # a bad group-by key fails before any job runs
         overrides = " ".join(config.hydra.overrides.task)
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
             experiment=str(config.tracking.experiment),
-            run_name=f"sweep {overrides}" if overrides else "sweep",
+            run_name=_run_name(overrides),
             tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides},
             artifact_location=config.tracking.get("artifact_location"),
         )
@@ -101,3 +113,11 @@ def _report_options(config: DictConfig, parent_run: str) -> Any:
         group_by=group_by,
         out_dir=Path(str(config.hydra.sweep.dir)) / "report",
     )
+
+
+def _run_name(overrides: str) -> str:
+    """``"sweep <overrides>"``, cut to :data:`MAX_RUN_NAME_LENGTH` characters (ending ``...``)."""
+    name = f"sweep {overrides}" if overrides else "sweep"
+    if len(name) > MAX_RUN_NAME_LENGTH:
+        name = name[: MAX_RUN_NAME_LENGTH - 3] + "..."
+    return name

@@ -5,7 +5,8 @@
 # run under report/. The training session's descriptors are extracted once, by the first
 # appearance job; every other job reads them from the feature cache.
 #   vpcframe -m experiment=paper_table1
-# Rerunning the same command after an interruption skips the jobs that already FINISHED.
+# Rerunning the same command after an interruption skips the jobs that already FINISHED
+# (tracking.skip_completed=false runs them all again).
 # Measured time and sizes: docs/SCALE.md.
 defaults:
   - override /dataset: synthetic

@@ -148,5 +148,7 @@ def test_create_names_the_bad_key_with_its_group():
     registry = get_registry(refresh=True)
     with pytest.raises(ValueError, match=r"strategy\.K: .*could not be converted"):
         registry.create("strategy", {"name": "location", "K": "many"})
-    with pytest.raises(ValueError, match=r"strategy\.KK: Key 'KK' not in"):
+    unknown = (r"strategy\.KK: 'KK' is not a parameter of strategy plugin 'location' \(vpcframe==.*"
+               r"valid keys: name, K; did you mean 'K'\?")
+    with pytest.raises(ValueError, match=unknown):
         registry.create("strategy", {"name": "location", "KK": 3})

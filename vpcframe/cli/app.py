@@ -17,10 +17,12 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from vpcframe.config.check import check_argv
 from vpcframe.config.store import register_configs
+from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
-from vpcframe.tracking.params import default_run_name, flatten_config
+from vpcframe.tracking.params import flatten_config, job_run_name
 
 log = logging.getLogger("vpcframe")
 
@@ -42,7 +44,7 @@ def run_job(cfg: DictConfig) -> float | None:
     run = start_job_run(
         tracking_uri=str(cfg.tracking.uri),
         experiment=str(cfg.tracking.experiment),
-        run_name=cfg.tracking.run_name or default_run_name(resolved),
+        run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
         tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir)},
         parent_run_id=parent_run_id_from_env(),
         artifact_location=cfg.tracking.artifact_location,
@@ -74,6 +76,11 @@ def main() -> None:
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)
+    try:
+        check_argv(sys.argv[1:])  # plugin keys and broken plugins, before Hydra composes
+    except (PluginError, ValueError) as exc:
+        print(f"vpcframe: error: {exc}", file=sys.stderr)
+        sys.exit(1)
     _hydra_entry()
 
 

@@ -24,7 +24,8 @@ class TrackingConfig:
 
     uri: str = "${oc.env:MLFLOW_TRACKING_URI,${vpc.sqlite_uri:${paths.outputs}/mlflow.db}}"
     experiment: str = "vpcframe"
-    #: Run name; ``None`` gives ``"<strategy> K=<K> seed=<seed>"``.
+    #: Run name; ``None`` gives ``"<strategy> K=<K> [<swept key>=<value> ...] seed=<seed>"``
+    #: (in a sweep every swept key; in a single run the strategy params set on the command line).
     run_name: Optional[str] = None
     #: Where a newly created experiment stores its runs' artifacts (config, partition, plots):
     #: a path or a URI (``s3://...``). ``None``: ``mlartifacts/<experiment>`` beside a local

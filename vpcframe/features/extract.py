@@ -9,6 +9,7 @@ import torch
 from tqdm.auto import tqdm
 
 from vpcframe.features.batching import batch_loader, check_batching
+from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import Extractor
 
 
@@ -52,14 +53,15 @@ def extract_descriptors(
     if n == 0:
         return out
     dev = resolve_device(device)
-    model = extractor.build_descriptor_model().to(dev).eval()
+    with plugin_call(extractor, "build_descriptor_model()"):
+        model = extractor.build_descriptor_model().to(dev).eval()
     loader = batch_loader(images, batch_size, num_workers, pin_memory=dev.type == "cuda")
     start = 0
     with torch.inference_mode(), tqdm(total=n, desc=desc or "features", unit="img",
                                       disable=not progress, leave=False) as bar:
         for batch in loader:
-            x = extractor.preprocess(batch.to(dev, non_blocking=True))
-            y = model(x)
+            with plugin_call(extractor, "extract: preprocess(images) and the descriptor model"):
+                y = model(extractor.preprocess(batch.to(dev, non_blocking=True)))
             b = len(batch)
             if tuple(y.shape) != (b, dim):
                 raise RuntimeError(

@@ -7,6 +7,9 @@ that dataclass into Hydra's ConfigStore under the matching config group, so that
 its config (``Plugin(config)``) and must validate every parameter in ``__init__`` (or in the
 config's ``__post_init__``), raising :class:`ValueError` that names the parameter, before any
 expensive work happens.
+
+A plugin class may set ``plugin_api_version`` (an int) to the :data:`vpcframe.api.PLUGIN_API_VERSION`
+it was written for; the registry then refuses to load it under another API version.
 """
 
 from __future__ import annotations
@@ -46,6 +49,8 @@ class Dataset(ABC):
     """
 
     kind: ClassVar[str] = "dataset"
+    #: The plugin API version this plugin was written for (``None``: not declared).
+    plugin_api_version: ClassVar[int | None] = None
     config_class: ClassVar[type[DatasetConfig]] = DatasetConfig
 
     def __init__(self, config: DatasetConfig) -> None:
@@ -76,6 +81,8 @@ class Strategy(ABC):
     """
 
     kind: ClassVar[str] = "strategy"
+    #: The plugin API version this plugin was written for (``None``: not declared).
+    plugin_api_version: ClassVar[int | None] = None
     config_class: ClassVar[type[StrategyConfig]] = StrategyConfig
     #: Whether :meth:`partition` needs appearance descriptors; the pipeline extracts them only then.
     needs_features: ClassVar[bool] = False
@@ -154,6 +161,8 @@ class Extractor(ABC):
     """
 
     kind: ClassVar[str] = "extractor"
+    #: The plugin API version this plugin was written for (``None``: not declared).
+    plugin_api_version: ClassVar[int | None] = None
     config_class: ClassVar[type[ExtractorConfig]] = ExtractorConfig
 
     def __init__(self, config: ExtractorConfig) -> None:
@@ -229,15 +238,44 @@ class EvalContext:
         return self.gt_labels >= 0
 
 
+@dataclass(frozen=True)
+class MetricDisplay:
+    """How ``vpcframe-report`` shows one metric value.
+
+    Attributes:
+        title: column title in report.md (e.g. ``"top-3 SR"``).
+        unit: ``"share"`` (a value in [0, 1], written as a percentage), ``"count"``,
+            ``"metres"`` (written with `` m``) or ``"value"`` (a plain number).
+        digits: decimals written (of the percentage for shares).
+        label: axis label of its plots (default: the title).
+    """
+
+    title: str
+    unit: str = "value"
+    digits: int = 2
+    label: str = ""
+
+    UNITS: ClassVar[tuple[str, ...]] = ("share", "count", "metres", "value")
+
+    def __post_init__(self) -> None:
+        if self.unit not in self.UNITS:
+            raise ValueError(f"MetricDisplay.unit must be one of {', '.join(self.UNITS)}, "
+                             f"got {self.unit!r}")
+        if isinstance(self.digits, bool) or not isinstance(self.digits, int) or self.digits < 0:
+            raise ValueError(f"MetricDisplay.digits must be an integer >= 0, got {self.digits!r}")
+
+
 class Metric(ABC):
     """Scores a classifier on the test session.
 
     :meth:`compute` returns metric values keyed by their short name (e.g. ``"sr_top1"``); the
     pipeline logs them as ``test/<name>``. Invalid test images (``gt_labels == -1``) are left
-    out of every score.
+    out of every score. :meth:`display` tells the report how to show each of those names.
     """
 
     kind: ClassVar[str] = "metric"
+    #: The plugin API version this plugin was written for (``None``: not declared).
+    plugin_api_version: ClassVar[int | None] = None
     config_class: ClassVar[type[MetricConfig]] = MetricConfig
 
     def __init__(self, config: MetricConfig) -> None:
@@ -246,6 +284,14 @@ class Metric(ABC):
     @abstractmethod
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         """Metric values for ``ctx``."""
+
+    @classmethod
+    def display(cls, key: str) -> MetricDisplay | None:
+        """How the report shows the value ``key`` (a name :meth:`compute` returns, without
+        ``test/``), or ``None`` for a key this metric does not produce. The default shows
+        nothing special: the report then titles the column ``key`` and writes 4 significant
+        digits. A class method, so the report can call it without a config."""
+        return None
 
 
 #: Base class of each plugin kind, by kind name.

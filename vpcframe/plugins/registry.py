@@ -7,19 +7,28 @@ by name, on first use. The built-in plugins are registered through vpcframe's ow
 Failure modes are reported, never swallowed:
 
 * an unknown name raises :class:`UnknownPluginError`, listing the names available for the kind;
-* a plugin whose import fails (or that is not a valid plugin) raises :class:`PluginLoadError`
-  naming its distribution, version, entry point and the exception; other plugins are unaffected.
+* a plugin whose import fails (or that is not a valid plugin, or that declares another
+  ``plugin_api_version`` than :data:`vpcframe.api.PLUGIN_API_VERSION`) raises
+  :class:`PluginLoadError` naming its distribution, version, entry point and the exception;
+  other plugins are unaffected;
+* each entry point is judged on its own, whatever was loaded before: the modules a failed
+  import left half-imported in ``sys.modules`` (under the plugin's top-level package) are
+  removed, so a package whose ``__init__`` imports a broken sibling fails the same way for
+  every entry point, in any order.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib.metadata as metadata
+import sys
 import traceback
 from dataclasses import dataclass
 from typing import Any
 
+from vpcframe.api import PLUGIN_API_VERSION
 from vpcframe.plugins.contracts import PLUGIN_BASES, PluginConfig
+from vpcframe.plugins.keys import check_keys
 
 
 @dataclass(frozen=True)
@@ -116,6 +125,28 @@ def _check_plugin(kind: str, obj: Any) -> None:
             f"{obj.__qualname__}.config_class() must be constructible with no arguments "
             f"(give every field a default): {exc}"
         ) from exc
+    declared = getattr(obj, "plugin_api_version", None)
+    if declared is not None and declared != PLUGIN_API_VERSION:
+        raise TypeError(
+            f"{obj.__qualname__} declares plugin_api_version={declared!r}, but this vpcframe "
+            f"provides plugin API version {PLUGIN_API_VERSION}; install a vpcframe with plugin "
+            f"API {declared!r} or a release of the plugin written for API {PLUGIN_API_VERSION}"
+        )
+
+
+def _load_isolated(ep: metadata.EntryPoint) -> Any:
+    """``ep.load()``; on failure, forget the modules of the plugin's top-level package that the
+    attempt left in ``sys.modules``, so that the next entry point is judged afresh."""
+    top = ep.value.split(":", 1)[0].strip().split(".", 1)[0]
+    before = set(sys.modules)
+    try:
+        return ep.load()
+    except BaseException:
+        if top != "vpcframe":
+            for module in set(sys.modules) - before:
+                if module == top or module.startswith(top + "."):
+                    del sys.modules[module]
+        raise
 
 
 class PluginRegistry:
@@ -155,6 +186,11 @@ class PluginRegistry:
         self._kind(kind)
         return list(self._scan()[kind])
 
+    def distribution(self, kind: str, name: str) -> str:
+        """``dist==version`` of the plugin registered as ``name`` (without loading it)."""
+        name_, version = _dist_of(self._entry_point(kind, name))
+        return f"{name_}=={version}"
+
     def info(self, kind: str, name: str) -> PluginInfo:
         """Distribution facts of one plugin, loading it to tell whether it works."""
         ep = self._entry_point(kind, name)
@@ -192,7 +228,7 @@ class PluginRegistry:
                     "several distributions register this name with different targets: "
                     + "; ".join(self._conflicts[key])
                 )
-            obj = ep.load()
+            obj = _load_isolated(ep)
             _check_plugin(kind, obj)
         except Exception as exc:  # a broken plugin must never take the registry down
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
@@ -210,7 +246,9 @@ class PluginRegistry:
         """
         name = _config_name(config)
         cls = self.load(kind, name)
-        return cls(to_plugin_config(cls, config, prefix=KINDS[kind].config_group))
+        prefix = f"metrics.{name}" if kind == "metric" else KINDS[kind].config_group
+        return cls(to_plugin_config(cls, config, prefix=prefix,
+                                    distribution=self.distribution(kind, name)))
 
 
 def _config_name(config: Any) -> str:
@@ -220,11 +258,14 @@ def _config_name(config: Any) -> str:
     return str(name)
 
 
-def to_plugin_config(cls: type, config: Any, prefix: str = "") -> PluginConfig:
+def to_plugin_config(cls: type, config: Any, prefix: str = "",
+                     distribution: str = "") -> PluginConfig:
     """Convert ``config`` (dataclass, dict or OmegaConf node) to ``cls.config_class``.
 
-    A key the dataclass does not have, or a value of the wrong type, raises ``ValueError``
-    naming the key as ``<prefix>.<key>`` (e.g. ``strategy.K``).
+    A key the dataclass does not have raises :class:`~vpcframe.plugins.keys.UnknownPluginKeyError`
+    (a ``ValueError``) naming ``<prefix>.<key>``, the plugin, its ``distribution``, the valid
+    keys and the close ones; a value of the wrong type raises ``ValueError`` naming the key as
+    ``<prefix>.<key>`` (e.g. ``strategy.K``). No key is ever dropped.
     """
     from omegaconf import DictConfig, OmegaConf
     from omegaconf.errors import OmegaConfBaseException
@@ -234,6 +275,9 @@ def to_plugin_config(cls: type, config: Any, prefix: str = "") -> PluginConfig:
         return config
     if not isinstance(config, (DictConfig, dict)):
         raise TypeError(f"cannot make a {config_class.__name__} from {type(config).__name__}")
+    check_keys([str(k) for k in config.keys()], config_class, prefix=prefix,
+               kind=getattr(cls, "kind", "plugin"), name=str(config.get("name") or "?"),
+               distribution=distribution or _module_distribution(cls))
     try:
         merged = OmegaConf.merge(OmegaConf.structured(config_class), config)
     except OmegaConfBaseException as exc:
@@ -242,6 +286,17 @@ def to_plugin_config(cls: type, config: Any, prefix: str = "") -> PluginConfig:
         message = str(exc).splitlines()[0]
         raise ValueError(f"{where}: {message} (config class {config_class.__name__})") from None
     return OmegaConf.to_object(merged)
+
+
+def _module_distribution(cls: type) -> str:
+    """``dist==version`` of the distribution providing ``cls``'s top-level package, if known."""
+    top = cls.__module__.split(".", 1)[0]
+    for dist_name in metadata.packages_distributions().get(top, []):
+        try:
+            return f"{dist_name}=={metadata.version(dist_name)}"
+        except metadata.PackageNotFoundError:
+            continue
+    return "unknown distribution"
 
 
 def _fmt_ep(ep: metadata.EntryPoint) -> str:

@@ -6,6 +6,7 @@ import numpy as np
 import pytorch_lightning as pl
 
 from vpcframe.config.schema import TrainerConfig
+from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import EvalContext, Metric
 from vpcframe.training.data import PlaceDataModule
 from vpcframe.training.module import PlaceClassifier
@@ -33,7 +34,9 @@ def score(metrics: dict[str, Metric], ctx: EvalContext) -> dict[str, float]:
     """All metric values, keyed ``test/<key>``. Two metrics giving the same key is an error."""
     values: dict[str, float] = {}
     for name, metric in metrics.items():
-        for key, value in metric.compute(ctx).items():
+        with plugin_call(metric, "compute(ctx)"):
+            computed = metric.compute(ctx)
+        for key, value in computed.items():
             full = f"test/{key}"
             if full in values:
                 raise RuntimeError(f"metric {name!r} produced {full!r}, which another metric "

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import Strategy, check_labels
 from vpcframe.strategies.stats import partition_stats
 from vpcframe.types import Poses, Session
@@ -37,10 +38,12 @@ def partition_training(strategy: Strategy, poses: Poses, features: np.ndarray | 
     """Run ``strategy`` on the training poses (and features) and check its labels.
 
     Raises:
+        PluginCallError: the strategy raised (wrapped, naming the plugin and its distribution).
         RuntimeError: if the strategy breaks the label contract (:func:`check_labels`).
     """
-    labels = check_labels(strategy.partition(poses, features, seed), len(poses),
-                          strategy.config.name)
+    with plugin_call(strategy, "partition(poses, features, seed)"):
+        raw = strategy.partition(poses, features, seed)
+    labels = check_labels(raw, len(poses), strategy.config.name)
     sizes = np.bincount(labels).astype(np.int64)
     return Partition(labels=labels, class_sizes=sizes, stats=partition_stats(labels))
 

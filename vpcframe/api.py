@@ -1,0 +1,68 @@
+"""The public plugin API: what a plugin distribution may import from vpcframe.
+
+Everything a plugin needs is re-exported here; importing from the modules named below is
+equally supported (they are the same objects), anything else in vpcframe is internal and may
+change without notice. See ``docs/PLUGINS.md``.
+
+======================  ==========================================================================
+Contracts               :class:`Strategy`, :class:`Extractor`, :class:`Metric`, :class:`Dataset`,
+                        their configs, :class:`EvalContext`, :func:`check_labels`
+                        (``vpcframe/plugins/contracts.py``)
+Data types              :class:`Poses`, :class:`Session`, :class:`SessionPair` (``vpcframe/types.py``)
+Parameter checks        ``check_int``, ``check_real``, ``check_choice``, ... (``vpcframe/validation.py``)
+Labels                  :func:`group_labels`, :func:`relabel_first_appearance`
+                        (``vpcframe/strategies/labels.py``)
+Intervals, headings     :func:`cue_values`, :func:`equal_intervals` (``vpcframe/strategies/cues.py``),
+                        :func:`heading_bins`, :func:`n_heading_bins` (``vpcframe/strategies/headings.py``),
+                        :func:`heading_difference_deg`, :func:`wrap_angle` (``vpcframe/geometry.py``)
+Test kit                :mod:`vpcframe.testing` (``check_strategy``, ``make_poses``, ...)
+======================  ==========================================================================
+
+Versioning: :data:`PLUGIN_API_VERSION` is an integer raised only when something above changes in
+a way that breaks existing plugins (a removed name, a changed signature or contract); additions
+keep it. A plugin class may declare ``plugin_api_version = N``; the registry refuses to load it
+when ``N`` differs from this vpcframe's :data:`PLUGIN_API_VERSION`, with a message naming both.
+A plugin that declares nothing is loaded (and gets no such protection).
+"""
+
+from __future__ import annotations
+
+#: Version of the plugin API described above (see the module docstring for the policy).
+PLUGIN_API_VERSION = 1
+
+from vpcframe.geometry import heading_difference_deg, wrap_angle  # noqa: E402
+from vpcframe.plugins.contracts import (  # noqa: E402
+    Dataset,
+    DatasetConfig,
+    EvalContext,
+    Extractor,
+    ExtractorConfig,
+    Metric,
+    MetricConfig,
+    MetricDisplay,
+    PluginConfig,
+    Strategy,
+    StrategyConfig,
+    check_labels,
+)
+from vpcframe.strategies.cues import cue_values, equal_intervals  # noqa: E402
+from vpcframe.strategies.headings import heading_bins, n_heading_bins  # noqa: E402
+from vpcframe.strategies.labels import group_labels, relabel_first_appearance  # noqa: E402
+from vpcframe.types import Poses, Session, SessionPair  # noqa: E402
+from vpcframe.validation import (  # noqa: E402
+    check_bool,
+    check_choice,
+    check_int,
+    check_optional_int,
+    check_real,
+)
+
+__all__ = [
+    "PLUGIN_API_VERSION",
+    "Dataset", "DatasetConfig", "EvalContext", "Extractor", "ExtractorConfig", "Metric",
+    "MetricConfig", "MetricDisplay", "PluginConfig", "Strategy", "StrategyConfig", "check_labels",
+    "Poses", "Session", "SessionPair",
+    "check_bool", "check_choice", "check_int", "check_optional_int", "check_real",
+    "group_labels", "relabel_first_appearance", "cue_values", "equal_intervals",
+    "heading_bins", "n_heading_bins", "heading_difference_deg", "wrap_angle",
+]

@@ -27,7 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="vpcframe-report",
         description="Tables (Markdown, CSV) and plots of finished vpcframe runs read from MLflow: "
                     "Strategy, #Class, top-5 SR, top-1 NSR, Loss (the paper's Table 1), "
-                    "top-1 SR, localization median and share within 18 m.",
+                    "top-1 SR, localization median and share within 18 m, then every other "
+                    "test/ metric the runs logged (as its metric plugin declares it).",
     )
     parser.add_argument(
         "--tracking-uri", default=None,
@@ -43,8 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--group-by", type=_comma_list, default=[], metavar="KEYS",
         help="one row per group instead of per run, with mean ± std over the runs (seeds): "
-             f"a comma-separated list of {', '.join(GROUP_KEYS)}; K, extractor and dataset "
-             "are added whenever they vary",
+             f"a comma-separated list of {', '.join(GROUP_KEYS)} or run params such as "
+             "strategy.n_headings; K, extractor, dataset and every other param that varies "
+             "among the runs are added, so runs with different params are never averaged",
     )
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help="output folder (default: outputs/report/<experiment or parent run>)")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vpcframe.metrics.context import check_context
-from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig
+from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig, MetricDisplay
 
 
 @dataclass
@@ -20,6 +20,11 @@ class ValidCounts(Metric):
     training image within the heading and distance limits). Both are counts, as floats."""
 
     config_class = ValidCountsConfig
+
+    @classmethod
+    def display(cls, key: str) -> MetricDisplay | None:
+        titles = {"n_valid": "valid test images", "n_invalid": "invalid test images"}
+        return MetricDisplay(titles[key], "count") if key in titles else None
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         check_context(ctx)

@@ -21,13 +21,14 @@ error <= t.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
 
 from vpcframe.metrics.context import context_medoids, context_top_classes
-from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig
+from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig, MetricDisplay
 from vpcframe.validation import check_int, is_real
 
 
@@ -100,6 +101,16 @@ class LocalizationError(Metric):
     def __init__(self, config: LocalizationConfig) -> None:
         super().__init__(config)
         config.validate()
+
+    @classmethod
+    def display(cls, key: str) -> MetricDisplay | None:
+        match = re.fullmatch(r"loc_(?:top(\d+)_)?(median_m|within_(.+)m)", key)
+        if not match:
+            return None
+        best = f"best of {match[1]} " if match[1] else ""
+        if match[2] == "median_m":
+            return MetricDisplay(f"loc. {best}median", "metres", 1)
+        return MetricDisplay(f"loc. {best}≤ {match[3]} m", "share", 1)
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         thresholds = list(self.config.thresholds_m)

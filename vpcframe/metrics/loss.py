@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vpcframe.metrics.context import check_context
-from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig
+from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig, MetricDisplay
 
 #: Rows of logits converted to float64 at once.
 _BLOCK_ROWS = 4096
@@ -46,6 +46,10 @@ class CrossEntropy(Metric):
     softmax of the logits at the ground-truth class; NaN when V is empty."""
 
     config_class = CrossEntropyConfig
+
+    @classmethod
+    def display(cls, key: str) -> MetricDisplay | None:
+        return MetricDisplay("Loss", "value", 2, "test cross-entropy [nats]") if key == "loss" else None
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         check_context(ctx)

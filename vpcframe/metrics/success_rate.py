@@ -14,6 +14,7 @@ the values are NaN.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import ClassVar, List
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from vpcframe.metrics.context import context_gt_ranks
 from vpcframe.metrics.ranking import clamp_topk
-from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig
+from vpcframe.plugins.contracts import EvalContext, Metric, MetricConfig, MetricDisplay
 
 
 def validate_topk(topk: List[int], param: str) -> None:
@@ -70,6 +71,11 @@ class SuccessRate(Metric):
         super().__init__(config)
         config.validate()
 
+    @classmethod
+    def display(cls, key: str) -> MetricDisplay | None:
+        match = re.fullmatch(r"sr_top(\d+)", key)
+        return MetricDisplay(f"top-{match[1]} SR", "share", 1) if match else None
+
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         ranks = context_gt_ranks(ctx)[ctx.valid]
         return _rates(ranks, np.ones(len(ranks)), self.config.topk, ctx.logits.shape[1], "sr")
@@ -83,6 +89,11 @@ class NormalizedSuccessRate(Metric):
     def __init__(self, config: NormalizedSuccessRateConfig) -> None:
         super().__init__(config)
         config.validate()
+
+    @classmethod
+    def display(cls, key: str) -> MetricDisplay | None:
+        match = re.fullmatch(r"nsr_top(\d+)", key)
+        return MetricDisplay(f"top-{match[1]} NSR", "share", 3) if match else None
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         valid = ctx.valid

@@ -21,7 +21,13 @@ import pandas as pd
 from vpcframe.report.columns import check_group_keys
 from vpcframe.report.markdown import markdown_table
 from vpcframe.report.plots import write_report_plots
-from vpcframe.report.runs import RunSelection, default_tracking_uri, open_client, select_runs
+from vpcframe.report.runs import (
+    ReportError,
+    RunSelection,
+    default_tracking_uri,
+    open_client,
+    select_runs,
+)
 from vpcframe.report.table import (
     TEXT_HEADERS,
     display_groups,
@@ -43,7 +49,9 @@ class ReportOptions:
         tracking_uri: MLflow tracking URI; ``None`` = :func:`default_tracking_uri`.
         experiment: experiment name (ignored when ``parent_run`` is given).
         parent_run: a sweep's parent run id: report its children only.
-        group_by: keys among ``strategy, K, extractor, dataset``; empty = one row per run.
+        group_by: keys among ``strategy, K, extractor, dataset`` or dotted run params
+            (``strategy.n_headings``); empty = one row per run. Params that vary among the
+            runs are always added (rows never average runs with different params).
         out_dir: output folder; ``None`` = ``outputs/report/<experiment or parent run id>``.
         plots: write the PNG plots.
         log_to_parent: log the files to the sweep's parent run (when there is one).
@@ -87,12 +95,16 @@ def build_report(options: ReportOptions) -> Report:
     runs = selection.runs
     changing = varying(runs, ("extractor", "dataset"))
     constant = [key for key in ("extractor", "dataset") if key not in changing]
+    metrics = selection.metrics
     if options.group_by:
-        table = grouped_table(runs, options.group_by)
-        shown = display_groups(table.drop(columns=constant, errors="ignore"))
+        try:
+            table = grouped_table(runs, options.group_by, metrics)
+        except ValueError as exc:
+            raise ReportError(str(exc).replace("group_by", "--group-by", 1)) from None
+        shown = display_groups(table.drop(columns=constant, errors="ignore"), metrics)
     else:
-        table = run_table(runs)
-        shown = display_runs(table, constant)
+        table = run_table(runs, metrics)
+        shown = display_runs(table, constant, metrics)
     header = _header(selection, tracking_uri, runs, constant)
     text = "\n".join([*header, "", markdown_table(shown, TEXT_HEADERS)])
 
@@ -102,7 +114,7 @@ def build_report(options: ReportOptions) -> Report:
     files[0].write_text(text + "\n", encoding="utf-8")
     table.to_csv(files[1], index=False)
     if options.plots:
-        files += write_report_plots(out_dir, runs)
+        files += write_report_plots(out_dir, runs, metrics)
 
     logged_to = None
     if options.log_to_parent and selection.parent_run_id:

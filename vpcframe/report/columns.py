@@ -77,17 +77,37 @@ METRICS: tuple[MetricColumn, ...] = (
 METRIC_BY_KEY = {column.key: column for column in METRICS}
 IDENTITY_BY_KEY = {identity.key: identity for identity in IDENTITIES}
 
-#: Keys a table may be grouped by (``--group-by``).
+#: Short keys a table may be grouped by (``--group-by``); any run param with a dot
+#: (``strategy.n_headings``, ``model.lr``) may be given too.
 GROUP_KEYS = ("strategy", "K", "extractor", "dataset")
+
+#: The run params behind the identity columns (not repeated as param columns).
+IDENTITY_PARAMS = frozenset(identity.param for identity in IDENTITIES)
 
 
 def check_group_keys(keys: Sequence[str], param: str = "group_by") -> None:
-    """Raise :class:`ValueError` naming ``param`` unless every key is in :data:`GROUP_KEYS`."""
-    unknown = [key for key in keys if key not in GROUP_KEYS]
+    """Raise :class:`ValueError` naming ``param`` unless every key is in :data:`GROUP_KEYS`
+    or is a dotted run param (``seed`` is what groups average over, so it is refused)."""
+    unknown = [key for key in keys if key not in GROUP_KEYS and "." not in key]
     if unknown:
         raise ValueError(
-            f"{param} must be a list of {', '.join(GROUP_KEYS)}, got unknown {unknown}"
+            f"{param} must be a list of {', '.join(GROUP_KEYS)} or run params such as "
+            f"strategy.n_headings, got unknown {unknown}"
         )
+
+
+def group_key_column(key: str) -> str:
+    """The table column of a ``--group-by`` key: the short key itself, or the identity column a
+    param stands for (``strategy.K`` → ``K``), or the param column."""
+    for identity in IDENTITIES:
+        if key == identity.param:
+            return identity.key
+    return key
+
+
+def header_of(key: str) -> str:
+    """Table header of an identity key or a param column."""
+    return IDENTITY_BY_KEY[key].header if key in IDENTITY_BY_KEY else key
 
 #: The paper's strategies first, in its order; any other strategy follows alphabetically.
 STRATEGY_ORDER = ("time", "location", "time_appearance", "location_appearance")

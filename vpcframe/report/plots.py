@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
@@ -20,12 +21,13 @@ from vpcframe.report.columns import METRIC_BY_KEY, METRICS, MetricColumn, strate
 VS_K_METRICS = ("sr_top5", "loc_median_m")
 
 
-def write_report_plots(out_dir: Path, runs: pd.DataFrame) -> list[Path]:
+def write_report_plots(out_dir: Path, runs: pd.DataFrame,
+                       metrics: Sequence[MetricColumn] = METRICS) -> list[Path]:
     """All report plots for ``runs`` under ``out_dir``; the vs-K plots only when at least two
     distinct K values are present. Metrics no run has are skipped."""
     out_dir = Path(out_dir)
     paths = []
-    for metric in METRICS:
+    for metric in metrics:
         if runs[metric.key].notna().any():
             paths.append(plot_bars(out_dir / f"bars_{metric.key}.png", runs, metric))
     if runs["K"].dropna().nunique() >= 2:

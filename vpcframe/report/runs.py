@@ -20,7 +20,8 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from vpcframe.config.resolvers import sqlite_uri
-from vpcframe.report.columns import IDENTITIES, METRICS
+from vpcframe.report.columns import IDENTITIES, MetricColumn
+from vpcframe.report.metric_columns import discover_columns
 from vpcframe.tracking import names
 
 #: Runs fetched per search request.
@@ -40,9 +41,12 @@ class RunSelection:
         parent_run_id: the sweep parent given, else the parent all runs share, else ``None``.
         runs: one row per run: ``run_id``, ``run_name``, ``parent_run_id``, the identity
             columns (``strategy``, ``K``, ``seed``, ``extractor``, ``dataset``; NaN / None when a
-            run lacks the param) and the metric columns of :data:`~vpcframe.report.columns.METRICS`
+            run lacks the param), one column per dotted param (``strategy.n_headings``: the
+            logged string, None when a run lacks it) and the metric columns of ``metrics``
             (NaN when missing).
         skipped: runs left out (sweep parents, runs without test metrics), by reason.
+        metrics: the paper's columns, then one per other ``test/`` metric any run logged
+            (:func:`~vpcframe.report.metric_columns.discover_columns`).
     """
 
     experiment_name: str
@@ -50,6 +54,7 @@ class RunSelection:
     parent_run_id: str | None
     runs: pd.DataFrame
     skipped: dict[str, int]
+    metrics: tuple[MetricColumn, ...] = ()
 
 
 def default_tracking_uri() -> str:
@@ -115,7 +120,9 @@ def select_runs(
         seen = ", ".join(f"{n} {status}" for status, n in statuses.items()) or "no runs at all"
         raise ReportError(f"no finished runs with test metrics in {where} ({seen})")
 
-    table = pd.DataFrame([_row(run) for run in kept])
+    metrics = discover_columns({key for run in kept for key in run.data.metrics},
+                               [run.data.params for run in kept])
+    table = pd.DataFrame([_row(run, metrics) for run in kept])
     parents = set(table["parent_run_id"])
     common_parent = next(iter(parents)) if len(parents) == 1 else None
     return RunSelection(
@@ -124,6 +131,7 @@ def select_runs(
         parent_run_id=parent_run_id or common_parent,
         runs=table,
         skipped={reason: n for reason, n in skipped.items() if n},
+        metrics=metrics,
     )
 
 
@@ -147,7 +155,7 @@ def _search(client: MlflowClient, experiment_id: str, filter_string: str) -> Ite
             return
 
 
-def _row(run: Run) -> dict[str, object]:
+def _row(run: Run, metric_columns: Iterable[MetricColumn]) -> dict[str, object]:
     params, metrics = run.data.params, run.data.metrics
     row: dict[str, object] = {
         "run_id": run.info.run_id,
@@ -157,7 +165,10 @@ def _row(run: Run) -> dict[str, object]:
     for identity in IDENTITIES:
         value = params.get(identity.param)
         row[identity.key] = _number(value) if identity.numeric else value
-    for column in METRICS:
+    for key, value in sorted(params.items()):
+        if "." in key:
+            row[key] = value
+    for column in metric_columns:
         row[column.key] = float(metrics.get(column.metric, np.nan))
     return row
 

@@ -2,8 +2,13 @@
 
 * :func:`run_table`: one row per run, in the paper's strategy order, then K and seed.
 * :func:`grouped_table`: one row per group with the mean and sample std (ddof 1) of each metric
-  over the group's runs (its seeds). Rows are never averaged across different values of K,
-  extractor or dataset: whichever of those varies among the runs is added to the group keys.
+  over the group's runs (its seeds). Rows are never averaged across runs whose params differ:
+  K, extractor, dataset and every other run param that varies among the runs (a plugin's
+  ``strategy.n_headings``, ``model.lr``, ...) are added to the group keys; only ``seed`` and
+  params that do not change results (:data:`RESULT_NEUTRAL`) are averaged over.
+
+``metrics`` is the tuple of metric columns to show (default: the paper's
+:data:`~vpcframe.report.columns.METRICS`; the report passes every metric the runs have).
 """
 
 from __future__ import annotations
@@ -15,12 +20,15 @@ import pandas as pd
 
 from vpcframe.report.columns import (
     GROUP_KEYS,
-    IDENTITY_BY_KEY,
+    IDENTITY_PARAMS,
     METRICS,
     MISSING,
+    MetricColumn,
     check_group_keys,
     format_mean_std,
     format_value,
+    group_key_column,
+    header_of,
     strategy_sort_key,
 )
 
@@ -30,16 +38,33 @@ _SORT_KEYS = ("strategy", "K", "extractor", "dataset", "seed")
 TEXT_HEADERS = ("Strategy", "extractor", "dataset", "run", "seeds")
 #: Columns that become group keys whenever they vary among the runs.
 _ALWAYS_SEPARATE = ("K", "extractor", "dataset")
+#: Params (or prefixes ending in ``.``) whose value does not change a run's results: runs that
+#: differ only in them are still averaged together.
+RESULT_NEUTRAL = ("paths.", "tracking.", "plots.", "hydra.", "trainer.enable_progress_bar",
+                  "trainer.num_threads", "data.num_workers", "data.feature_batch_size",
+                  "data.eval_batch_size")
 
 
 def varying(runs: pd.DataFrame, keys: Sequence[str]) -> list[str]:
-    """The identity ``keys`` with more than one distinct value (missing counts as a value)."""
+    """The ``keys`` (columns) with more than one distinct value (missing counts as a value)."""
     return [key for key in keys if runs[key].astype(str).nunique(dropna=False) > 1]
 
 
-def sort_runs(table: pd.DataFrame) -> pd.DataFrame:
-    """``table`` sorted by strategy (paper order), K, extractor, dataset and seed."""
-    keys = [key for key in _SORT_KEYS if key in table.columns]
+def _neutral(param: str) -> bool:
+    return any(param.startswith(p) if p.endswith(".") else param == p for p in RESULT_NEUTRAL)
+
+
+def varying_params(runs: pd.DataFrame) -> list[str]:
+    """Param columns (dotted keys) that differ among ``runs``, other than the identity params
+    and the :data:`RESULT_NEUTRAL` ones, sorted."""
+    params = [c for c in runs.columns if "." in c and c not in IDENTITY_PARAMS and not _neutral(c)
+              and not c.startswith("test/")]
+    return sorted(varying(runs, params))
+
+
+def sort_runs(table: pd.DataFrame, extra: Sequence[str] = ()) -> pd.DataFrame:
+    """``table`` sorted by strategy (paper order), K, extractor, dataset, ``extra``, seed."""
+    keys = [key for key in (*_SORT_KEYS[:-1], *extra, "seed") if key in table.columns]
     if "strategy" in table.columns:
         rank = table["strategy"].map(lambda name: strategy_sort_key(str(name))[0])
         table = table.assign(_strategy_rank=rank)
@@ -48,22 +73,32 @@ def sort_runs(table: pd.DataFrame) -> pd.DataFrame:
     return ordered.drop(columns="_strategy_rank", errors="ignore").reset_index(drop=True)
 
 
-def run_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per run: run id and name, identity columns, metric columns (numbers)."""
-    columns = ["strategy", "K", "seed", "extractor", "dataset"]
-    columns += [metric.key for metric in METRICS] + ["run_name", "run_id"]
-    return sort_runs(runs[columns])
+def run_table(runs: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
+    """One row per run: run id and name, identity columns, the params that vary among the
+    runs, metric columns (numbers)."""
+    params = varying_params(runs)
+    columns = ["strategy", "K", "seed", "extractor", "dataset", *params]
+    columns += [metric.key for metric in metrics] + ["run_name", "run_id"]
+    return sort_runs(runs.reindex(columns=columns), params)
 
 
 def group_keys(runs: pd.DataFrame, requested: Sequence[str]) -> list[str]:
-    """``requested`` plus each of K / extractor / dataset that varies among ``runs``."""
+    """``requested`` (as columns) plus each of K / extractor / dataset and each run param that
+    varies among ``runs``: identity keys first (in :data:`GROUP_KEYS` order), then params."""
     check_group_keys(requested)
-    keys = list(dict.fromkeys(requested))
+    keys = [group_key_column(key) for key in dict.fromkeys(requested)]
+    missing = [key for key in keys if key not in runs.columns]
+    if missing:
+        available = ", ".join(varying_params(runs)) or "(none varies)"
+        raise ValueError(f"group_by: no run has the param(s) {missing}; params that vary among "
+                         f"the runs: {available}")
     keys += [key for key in varying(runs, _ALWAYS_SEPARATE) if key not in keys]
-    return [key for key in GROUP_KEYS if key in keys]
+    keys += [key for key in varying_params(runs) if key not in keys]
+    return [key for key in GROUP_KEYS if key in keys] + sorted(k for k in keys if k not in GROUP_KEYS)
 
 
-def grouped_table(runs: pd.DataFrame, requested: Sequence[str]) -> pd.DataFrame:
+def grouped_table(runs: pd.DataFrame, requested: Sequence[str],
+                  metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """One row per group: the keys, ``n_runs``, ``seeds`` (``"0,1,2"``) and for each metric
     ``<key>_mean`` and ``<key>_std`` (NaN std for a single run)."""
     keys = group_keys(runs, requested)
@@ -74,33 +109,39 @@ def grouped_table(runs: pd.DataFrame, requested: Sequence[str]) -> pd.DataFrame:
         row: dict[str, object] = dict(zip(keys, values))
         row["n_runs"] = len(group)
         row["seeds"] = ",".join(_text(seed) for seed in sorted(group["seed"]))
-        for metric in METRICS:
+        for metric in metrics:
             data = group[metric.key].to_numpy(dtype=np.float64)
             present = data[~np.isnan(data)]
             row[f"{metric.key}_mean"] = present.mean() if len(present) else np.nan
             row[f"{metric.key}_std"] = present.std(ddof=1) if len(present) > 1 else np.nan
         rows.append(row)
-    return sort_runs(pd.DataFrame(rows))
+    return sort_runs(pd.DataFrame(rows), [k for k in keys if k not in GROUP_KEYS])
 
 
-def display_runs(table: pd.DataFrame, constant: Sequence[str] = ()) -> pd.DataFrame:
+def display_runs(table: pd.DataFrame, constant: Sequence[str] = (),
+                 metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """``run_table`` as text: Strategy, #Class, top-5 SR, top-1 NSR, Loss, then the extra
-    metrics, then K, seed, extractor and dataset (those in ``constant`` left out) and the run."""
+    metrics, then K, seed, extractor and dataset (those in ``constant`` left out), the varying
+    params and the run."""
     out = pd.DataFrame({"Strategy": table["strategy"].map(_text)})
-    for metric in METRICS:
+    for metric in metrics:
         out[metric.header] = [format_value(metric, v) for v in table[metric.key]]
-    for key in ("K", "seed", "extractor", "dataset"):
+    shown = {metric.key for metric in metrics}
+    params = [c for c in table.columns if "." in c and c not in shown]
+    for key in ("K", "seed", "extractor", "dataset", *params):
         if key not in constant:
-            out[IDENTITY_BY_KEY[key].header] = table[key].map(_text)
+            out[header_of(key)] = table[key].map(_text)
     out["run"] = table["run_name"].map(_text)
     return out
 
 
-def display_groups(table: pd.DataFrame) -> pd.DataFrame:
+def display_groups(table: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """``grouped_table`` as text: group keys, every metric as ``mean ± std``, runs, seeds."""
     keys = [key for key in GROUP_KEYS if key in table.columns]
-    out = pd.DataFrame({IDENTITY_BY_KEY[key].header: table[key].map(_text) for key in keys})
-    for metric in METRICS:
+    stats = {f"{metric.key}_{s}" for metric in metrics for s in ("mean", "std")}
+    keys += [c for c in table.columns if "." in c and c not in stats]
+    out = pd.DataFrame({header_of(key): table[key].map(_text) for key in keys})
+    for metric in metrics:
         out[metric.header] = [
             format_mean_std(metric, mean, std)
             for mean, std in zip(table[f"{metric.key}_mean"], table[f"{metric.key}_std"])
@@ -116,4 +157,3 @@ def _text(value: object) -> str:
     if isinstance(value, float) and value.is_integer():
         return str(int(value))
     return str(value)
-

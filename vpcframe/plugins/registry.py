@@ -20,6 +20,7 @@ Failure modes are reported, never swallowed:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.metadata as metadata
 import sys
 import traceback
@@ -288,10 +289,16 @@ def to_plugin_config(cls: type, config: Any, prefix: str = "",
     return OmegaConf.to_object(merged)
 
 
+@functools.lru_cache(maxsize=None)
+def _distributions_of(top: str) -> tuple[str, ...]:
+    """Distributions providing the top-level package ``top`` (scanning them all is slow)."""
+    return tuple(metadata.packages_distributions().get(top, []))
+
+
 def _module_distribution(cls: type) -> str:
     """``dist==version`` of the distribution providing ``cls``'s top-level package, if known."""
     top = cls.__module__.split(".", 1)[0]
-    for dist_name in metadata.packages_distributions().get(top, []):
+    for dist_name in _distributions_of(top):
         try:
             return f"{dist_name}=={metadata.version(dist_name)}"
         except metadata.PackageNotFoundError:

@@ -9,6 +9,18 @@ See ``docs/PLUGINS.md``. The checks raise ``AssertionError`` with a message nami
 the parameters and the generated input that broke the contract.
 """
 
+from typing import Any
+
+from vpcframe.testing.checks import check_dataset, check_metric, check_strategy, parameter_variants
 from vpcframe.testing.fixtures import TRAJECTORIES, make_eval_context, make_poses, make_session
 
-__all__ = ["TRAJECTORIES", "make_eval_context", "make_poses", "make_session"]
+
+def check_extractor(cls: type, name: str = "extractor_under_test", batch: int = 3, **params: Any) -> int:
+    """See :func:`vpcframe.testing.extractor_check.check_extractor` (imported on call: torch)."""
+    from vpcframe.testing.extractor_check import check_extractor as check
+
+    return check(cls, name, batch, **params)
+
+
+__all__ = ["TRAJECTORIES", "check_dataset", "check_extractor", "check_metric", "check_strategy",
+           "make_eval_context", "make_poses", "make_session", "parameter_variants"]

@@ -9,8 +9,14 @@ import numpy as np
 from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
 
-from vpcframe.plugins.contracts import Strategy, StrategyConfig
-from vpcframe.types import Poses
+from vpcframe.api import (
+    PLUGIN_API_VERSION,
+    Poses,
+    Strategy,
+    StrategyConfig,
+    check_int,
+    relabel_first_appearance,
+)
 
 
 @dataclass
@@ -21,10 +27,8 @@ class XYKMeansConfig(StrategyConfig):
     n_init: int = 3
 
     def __post_init__(self) -> None:
-        if isinstance(self.K, bool) or not isinstance(self.K, int) or self.K < 1:
-            raise ValueError(f"strategy.K must be an integer >= 1, got {self.K!r}")
-        if self.n_init < 1:
-            raise ValueError(f"strategy.n_init must be >= 1, got {self.n_init!r}")
+        check_int("strategy.K", self.K, 1)
+        check_int("strategy.n_init", self.n_init, 1)
 
 
 class XYKMeansStrategy(Strategy):
@@ -36,6 +40,7 @@ class XYKMeansStrategy(Strategy):
 
     config_class = XYKMeansConfig
     needs_features = False
+    plugin_api_version = PLUGIN_API_VERSION
 
     def check_inputs(self, n_images: int) -> None:
         if self.config.K > n_images:
@@ -48,9 +53,5 @@ class XYKMeansStrategy(Strategy):
             # Fewer distinct positions than K: fine, see the class docstring.
             warnings.simplefilter("ignore", ConvergenceWarning)
             raw = km.fit_predict(poses.xy)
-        # Relabel contiguously in order of first appearance along the route.
-        _, first = np.unique(raw, return_index=True)
-        order = raw[np.sort(first)]
-        remap = np.empty(raw.max() + 1, dtype=np.int64)
-        remap[order] = np.arange(len(order))
-        return remap[raw]
+        # Contiguous labels in order of first appearance along the route.
+        return relabel_first_appearance(raw)

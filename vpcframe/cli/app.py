@@ -72,7 +72,12 @@ def _hydra_entry(cfg: DictConfig) -> float | None:
 
 
 def main() -> None:
-    """Console-script entry: register plugin configs, then hand over to Hydra."""
+    """Console-script entry: register plugin configs, then hand over to Hydra
+    (``vpcframe new-plugin ...`` goes to :mod:`vpcframe.cli.new_plugin` instead)."""
+    if sys.argv[1:2] == ["new-plugin"]:
+        from vpcframe.cli.new_plugin import main as new_plugin_main
+
+        sys.exit(new_plugin_main(sys.argv[2:]))
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)

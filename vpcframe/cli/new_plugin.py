@@ -1,0 +1,39 @@
+"""``vpcframe new-plugin NAME --kind KIND`` (also ``vpcframe-new-plugin``): write a working
+plugin distribution (pyproject with the entry point, the plugin with its config dataclass,
+contract tests, README) to start from."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from vpcframe.scaffold.templates import KIND_TEMPLATES
+from vpcframe.scaffold.write import new_plugin
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="vpcframe new-plugin",
+        description="Write a new vpcframe plugin distribution vpcframe-NAME: pyproject.toml with "
+                    "the entry point, src/vpcframe_NAME/<kind>.py, tests/ (vpcframe.testing), README.",
+    )
+    parser.add_argument("name", metavar="NAME", help="entry-point name, e.g. travel_heading")
+    parser.add_argument("--kind", required=True, choices=sorted(KIND_TEMPLATES), help="plugin kind")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="folder to create (default: ./vpcframe-NAME)")
+    args = parser.parse_args(argv)
+    out = args.out or Path(f"vpcframe-{args.name.replace('_', '-')}")
+    try:
+        files = new_plugin(args.name, args.kind, out)
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(f"wrote {len(files)} files to {out}:")
+    for path in files:
+        print(f"  {path}")
+    print(f"next: .venv/bin/pip install -e {out} && .venv/bin/python -m pytest {out}/tests")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Writing a new plugin distribution from templates (``vpcframe new-plugin NAME --kind KIND``)."""

@@ -31,7 +31,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {len(files)} files to {out}:")
     for path in files:
         print(f"  {path}")
-    print(f"next: .venv/bin/pip install -e {out} && .venv/bin/python -m pytest {out}/tests")
+    python = sys.executable  # vpcframe's own interpreter: install where vpcframe can find it
+    print(f"next: {python} -m pip install -e {out} && {python} -m pytest {out}/tests")
     return 0
 
 

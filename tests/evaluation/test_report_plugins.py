@@ -31,16 +31,18 @@ def store(tmp_path, plugin_dist):
     client = MlflowClient(uri)
     exp = client.create_experiment("plugins", artifact_location=str(tmp_path / "artifacts"))
     rng = np.random.default_rng(1)
-    for n_headings in (2, 4):
+    for n_headings in (10, 2):  # 10 first: sorted as numbers, "2" < "10"
         for seed in (0, 1):
             run = client.create_run(exp, run_name=f"travel_heading K=10 n_headings={n_headings} seed={seed}")
             params = {"strategy.name": "travel_heading", "strategy.K": "10",
                       "strategy.n_headings": str(n_headings), "seed": str(seed),
                       "extractor.name": "colorhist", "dataset.name": "synthetic",
                       "metrics.sr_top3.name": "sr_top3", "metrics.sr.name": "sr",
+                      "metrics.localization.name": "localization",
                       "paths.outputs": f"/tmp/out{seed}", "unknown_metric_plugin": "x"}
             metrics = {"test/sr_top5": rng.uniform(0.2, 0.6), "test/sr_top1": rng.uniform(0, 0.2),
-                       "test/sr_top3": 0.1 * n_headings + 0.01 * seed, "test/mystery": 1234.5678,
+                       "test/sr_top3": 0.01 * n_headings + 0.001 * seed, "test/mystery": 1234.5678,
+                       "test/loc_within_2.5m": rng.uniform(0, 1),  # a dotted metric key, not a param
                        "partition/n_classes": 40.0}
             client.log_batch(run.info.run_id, params=[Param(k, v) for k, v in params.items()],
                              metrics=[Metric(k, float(v), 0, 0) for k, v in metrics.items()])
@@ -55,12 +57,13 @@ def test_plugin_metric_is_shown_as_declared_and_unknown_metrics_plainly(store, t
     header = next(line for line in md.splitlines() if line.startswith("| Strategy"))
     cells = [c.strip() for c in header.split("|")]
     assert "top-3 SR" in cells and "mystery" in cells and "strategy.n_headings" in cells
-    assert all(f"{v:.2f}%" in md for v in (20, 21, 40, 41))  # share, 2 digits, as declared
+    assert all(f"{v:.2f}%" in md for v in (2, 2.1, 10, 10.1))  # share, 2 digits, as declared
     assert "1235" in md  # undeclared: 4 significant digits
     csv = pd.read_csv(tmp_path / "r" / "report.csv")
-    assert sorted(csv["sr_top3"]) == pytest.approx([0.2, 0.21, 0.4, 0.41])
+    assert sorted(csv["sr_top3"]) == pytest.approx([0.02, 0.021, 0.1, 0.101])
     assert "paths.outputs" not in csv.columns  # differs, but does not change results
-    assert set(report.table["strategy.n_headings"]) == {"2", "4"}
+    assert report.table["strategy.n_headings"].tolist() == ["2", "2", "10", "10"]
+    assert "loc. ≤ 2.5 m" in cells
 
 
 @pytest.mark.parametrize("group_by", [["strategy"], ["strategy.n_headings"]])
@@ -68,10 +71,10 @@ def test_group_by_never_averages_runs_with_different_params(store, tmp_path, gro
     report = build_report(ReportOptions(tracking_uri=store, experiment="plugins", group_by=group_by,
                                         out_dir=tmp_path / "g", plots=False))
     table = report.table
-    assert table["strategy.n_headings"].tolist() == ["2", "4"]
+    assert table["strategy.n_headings"].tolist() == ["2", "10"]
     assert table["n_runs"].tolist() == [2, 2] and table["seeds"].tolist() == ["0,1", "0,1"]
-    assert table["sr_top3_mean"].tolist() == pytest.approx([0.205, 0.405])
-    assert "20.50% ± 0.71%" in report.text
+    assert table["sr_top3_mean"].tolist() == pytest.approx([0.0205, 0.1005])
+    assert "2.05% ± 0.07%" in report.text
 
 
 def test_group_by_an_unknown_param_lists_the_varying_ones(store, tmp_path):

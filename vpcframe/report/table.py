@@ -54,46 +54,58 @@ def _neutral(param: str) -> bool:
     return any(param.startswith(p) if p.endswith(".") else param == p for p in RESULT_NEUTRAL)
 
 
-def varying_params(runs: pd.DataFrame) -> list[str]:
-    """Param columns (dotted keys) that differ among ``runs``, other than the identity params
-    and the :data:`RESULT_NEUTRAL` ones, sorted."""
+def varying_params(runs: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS) -> list[str]:
+    """Param columns (dotted keys, not one of the ``metrics`` columns) that differ among
+    ``runs``, other than the identity params and the :data:`RESULT_NEUTRAL` ones, sorted."""
+    shown = {metric.key for metric in metrics}
     params = [c for c in runs.columns if "." in c and c not in IDENTITY_PARAMS and not _neutral(c)
-              and not c.startswith("test/")]
+              and c not in shown]
     return sorted(varying(runs, params))
+
+
+def _sortable(column: pd.Series) -> pd.Series:
+    """A param column as numbers when every present value is one (``"10"`` after ``"2"``)."""
+    numbers = pd.to_numeric(column, errors="coerce")
+    return numbers if numbers.notna().sum() == column.notna().sum() else column.astype(str)
 
 
 def sort_runs(table: pd.DataFrame, extra: Sequence[str] = ()) -> pd.DataFrame:
     """``table`` sorted by strategy (paper order), K, extractor, dataset, ``extra``, seed."""
     keys = [key for key in (*_SORT_KEYS[:-1], *extra, "seed") if key in table.columns]
+    extra_keys = [key for key in extra if key in table.columns]
+    table = table.assign(**{f"_sort_{i}": _sortable(table[key]) for i, key in enumerate(extra_keys)})
+    keys = [f"_sort_{extra_keys.index(k)}" if k in extra_keys else k for k in keys]
     if "strategy" in table.columns:
         rank = table["strategy"].map(lambda name: strategy_sort_key(str(name))[0])
         table = table.assign(_strategy_rank=rank)
         keys.insert(0, "_strategy_rank")
     ordered = table.sort_values(keys, kind="stable", na_position="last")
-    return ordered.drop(columns="_strategy_rank", errors="ignore").reset_index(drop=True)
+    temporary = ["_strategy_rank", *(f"_sort_{i}" for i in range(len(extra_keys)))]
+    return ordered.drop(columns=temporary, errors="ignore").reset_index(drop=True)
 
 
 def run_table(runs: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """One row per run: run id and name, identity columns, the params that vary among the
     runs, metric columns (numbers)."""
-    params = varying_params(runs)
+    params = varying_params(runs, metrics)
     columns = ["strategy", "K", "seed", "extractor", "dataset", *params]
     columns += [metric.key for metric in metrics] + ["run_name", "run_id"]
     return sort_runs(runs.reindex(columns=columns), params)
 
 
-def group_keys(runs: pd.DataFrame, requested: Sequence[str]) -> list[str]:
+def group_keys(runs: pd.DataFrame, requested: Sequence[str],
+               metrics: Sequence[MetricColumn] = METRICS) -> list[str]:
     """``requested`` (as columns) plus each of K / extractor / dataset and each run param that
     varies among ``runs``: identity keys first (in :data:`GROUP_KEYS` order), then params."""
     check_group_keys(requested)
     keys = [group_key_column(key) for key in dict.fromkeys(requested)]
     missing = [key for key in keys if key not in runs.columns]
     if missing:
-        available = ", ".join(varying_params(runs)) or "(none varies)"
+        available = ", ".join(varying_params(runs, metrics)) or "(none varies)"
         raise ValueError(f"group_by: no run has the param(s) {missing}; params that vary among "
                          f"the runs: {available}")
     keys += [key for key in varying(runs, _ALWAYS_SEPARATE) if key not in keys]
-    keys += [key for key in varying_params(runs) if key not in keys]
+    keys += [key for key in varying_params(runs, metrics) if key not in keys]
     return [key for key in GROUP_KEYS if key in keys] + sorted(k for k in keys if k not in GROUP_KEYS)
 
 
@@ -101,7 +113,7 @@ def grouped_table(runs: pd.DataFrame, requested: Sequence[str],
                   metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """One row per group: the keys, ``n_runs``, ``seeds`` (``"0,1,2"``) and for each metric
     ``<key>_mean`` and ``<key>_std`` (NaN std for a single run)."""
-    keys = group_keys(runs, requested)
+    keys = group_keys(runs, requested, metrics)
     rows = []
     # dropna=False keeps runs whose K is missing (strategies without K) as their own group.
     for values, group in runs.groupby(keys, dropna=False, sort=False):

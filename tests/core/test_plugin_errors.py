@@ -30,12 +30,12 @@ import numpy as np
 from vpcframe.api import Strategy, StrategyConfig, equal_intervals, cue_values, group_labels, heading_bins
 
 @dataclass
-class TravelHeadingConfig(StrategyConfig):
+class HeadingBandsConfig(StrategyConfig):
     K: int = 10
     n_headings: int = 4
 
-class TravelHeading(Strategy):
-    config_class = TravelHeadingConfig
+class HeadingBands(Strategy):
+    config_class = HeadingBandsConfig
 
     def partition(self, poses, features, seed):
         where = equal_intervals(cue_values(poses, "location"), self.config.K)
@@ -48,10 +48,10 @@ class TravelHeading(Strategy):
 '''
 
 
-def travel_dist(plugin_dist) -> Path:
-    return plugin_dist("travel-heading", "0.4.2",
-                       {"vpcframe.strategies": {"travel_heading": "travel_mod:TravelHeading"}},
-                       {"travel_mod": TRAVEL_HEADING})
+def bands_dist(plugin_dist) -> Path:
+    return plugin_dist("heading-bands", "0.4.2",
+                       {"vpcframe.strategies": {"heading_bands": "bands_mod:HeadingBands"}},
+                       {"bands_mod": TRAVEL_HEADING})
 
 
 def poses(n: int = 40) -> Poses:
@@ -62,11 +62,11 @@ def poses(n: int = 40) -> Poses:
 # -- 1. unknown keys of a plugin section ---------------------------------------------------------
 CASES = [
     # (override, where, plugin, distribution, suggestion)
-    ("strategy.n_heading=3", "strategy.n_heading", "travel_heading", "travel-heading==0.4.2",
+    ("strategy.n_heading=3", "strategy.n_heading", "heading_bands", "heading-bands==0.4.2",
      "n_headings"),
-    ("+strategy.n_heading=3", "strategy.n_heading", "travel_heading", "travel-heading==0.4.2",
+    ("+strategy.n_heading=3", "strategy.n_heading", "heading_bands", "heading-bands==0.4.2",
      "n_headings"),
-    ("++strategy.n_heading=3", "strategy.n_heading", "travel_heading", "travel-heading==0.4.2",
+    ("++strategy.n_heading=3", "strategy.n_heading", "heading_bands", "heading-bands==0.4.2",
      "n_headings"),
     ("dataset.presett=tiny", "dataset.presett", "synthetic", "vpcframe==", "preset"),
     ("+dataset.presett=tiny", "dataset.presett", "synthetic", "vpcframe==", "preset"),
@@ -82,8 +82,8 @@ CASES = [
 @pytest.mark.parametrize("override,where,plugin,dist,close", CASES)
 def test_unknown_plugin_key_names_plugin_distribution_fields_and_close_match(
         plugin_dist, override, where, plugin, dist, close):
-    travel_dist(plugin_dist)
-    extra = ["strategy=travel_heading"] if override.lstrip("+").startswith("strategy") else []
+    bands_dist(plugin_dist)
+    extra = ["strategy=heading_bands"] if override.lstrip("+").startswith("strategy") else []
     with pytest.raises(UnknownPluginKeyError) as exc:
         check_overrides([*extra, override])
     message = str(exc.value)
@@ -95,37 +95,37 @@ def test_unknown_plugin_key_names_plugin_distribution_fields_and_close_match(
 
 
 def test_a_valid_plugin_key_and_a_sweep_of_plugins_are_checked_per_choice(plugin_dist):
-    travel_dist(plugin_dist)
-    check_overrides(["strategy=travel_heading", "strategy.n_headings=2", "+strategy.K=5"])
-    # +strategy.n_headings is valid for travel_heading but not for location: the sweep fails.
+    bands_dist(plugin_dist)
+    check_overrides(["strategy=heading_bands", "strategy.n_headings=2", "+strategy.K=5"])
+    # +strategy.n_headings is valid for heading_bands but not for location: the sweep fails.
     with pytest.raises(UnknownPluginKeyError, match="strategy plugin 'location'"):
-        check_overrides(["strategy=travel_heading,location", "++strategy.n_headings=2", "seed=0,1"])
+        check_overrides(["strategy=heading_bands,location", "++strategy.n_headings=2", "seed=0,1"])
 
 
 def test_a_composed_extra_key_is_never_dropped(plugin_dist):
     """The original bug: ``+strategy.n_heading=3`` composed, then silently dropped on build."""
-    travel_dist(plugin_dist)
+    bands_dist(plugin_dist)
     register_configs(get_registry())
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
-        cfg = compose(config_name="config", overrides=["strategy=travel_heading", "+strategy.n_heading=3"])
+        cfg = compose(config_name="config", overrides=["strategy=heading_bands", "+strategy.n_heading=3"])
     with pytest.raises(UnknownPluginKeyError, match=r"did you mean 'n_headings'"):
         check_plugin_sections(cfg)
-    with pytest.raises(UnknownPluginKeyError, match=r"strategy\.n_heading: .*travel-heading==0\.4\.2"):
+    with pytest.raises(UnknownPluginKeyError, match=r"strategy\.n_heading: .*heading-bands==0\.4\.2"):
         get_registry().create("strategy", cfg.strategy)
 
 
 def test_vpcframe_script_fails_on_plus_key_before_running(plugin_dist, tmp_path):
-    root = travel_dist(plugin_dist)
+    root = bands_dist(plugin_dist)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
     for override in ("+strategy.n_heading=3", "strategy.n_heading=3"):
         out = subprocess.run(
-            [sys.executable, "-m", "vpcframe.cli.app", "strategy=travel_heading", override,
+            [sys.executable, "-m", "vpcframe.cli.app", "strategy=heading_bands", override,
              f"paths.outputs={tmp_path}/out", "dataset.preset=tiny"],
             capture_output=True, text=True, env=env, timeout=300)
         assert out.returncode == 1, out.stderr
         last = out.stderr.strip().splitlines()[-1]
         assert last.startswith("vpcframe: error: strategy.n_heading: 'n_heading' is not a parameter "
-                               "of strategy plugin 'travel_heading' (travel-heading==0.4.2"), last
+                               "of strategy plugin 'heading_bands' (heading-bands==0.4.2"), last
         assert "did you mean 'n_headings'" in last
         assert not (tmp_path / "out" / "mlflow.db").exists()  # nothing ran
 
@@ -148,18 +148,18 @@ def test_broken_plugin_with_overrides_reports_its_load_error(plugin_dist, tmp_pa
 
 # -- 3. exceptions inside plugin calls are wrapped -----------------------------------------------
 def test_exception_in_partition_names_plugin_distribution_and_call(plugin_dist):
-    travel_dist(plugin_dist)
+    bands_dist(plugin_dist)
     registry = get_registry()
-    ok = partition_training(registry.create("strategy", {"name": "travel_heading", "n_headings": 2}),
+    ok = partition_training(registry.create("strategy", {"name": "heading_bands", "n_headings": 2}),
                             poses(), None, seed=0)
     assert ok.n_classes > 1
     for n_headings, original in ((7, ZeroDivisionError), (13, ValueError)):
-        strategy = registry.create("strategy", {"name": "travel_heading", "n_headings": n_headings})
+        strategy = registry.create("strategy", {"name": "heading_bands", "n_headings": n_headings})
         with pytest.raises(PluginCallError) as exc:
             partition_training(strategy, poses(), None, seed=0)
         message = str(exc.value)
         assert "\n" not in message
-        assert message.startswith("strategy plugin 'travel_heading' (travel-heading==0.4.2) failed in "
+        assert message.startswith("strategy plugin 'heading_bands' (heading-bands==0.4.2) failed in "
                                   f"partition(poses, features, seed): {original.__name__}: ")
         assert isinstance(exc.value.__cause__, original)
     # The helper's own error (keys of different lengths) is attributed to the plugin that called it.
@@ -223,7 +223,7 @@ def _package_dist(plugin_dist) -> None:
     pkg = root / "twins"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("from twins import good, bad  # noqa\n")
-    (pkg / "good.py").write_text(textwrap.dedent(TRAVEL_HEADING).replace("TravelHeading", "Good"))
+    (pkg / "good.py").write_text(textwrap.dedent(TRAVEL_HEADING).replace("HeadingBands", "Good"))
     (pkg / "bad.py").write_text("import a_dependency_that_is_not_installed\n")
 
 
@@ -252,3 +252,38 @@ def test_broken_ness_is_independent_of_load_order(plugin_dist, order):
         for module in [m for m in sys.modules if m == "twins" or m.startswith("twins.")]:
             del sys.modules[module]
         get_registry(refresh=True)
+
+
+# -- the plugin API version ----------------------------------------------------------------------
+VERSIONED = '''
+from vpcframe.api import Strategy
+import numpy as np
+class Old(Strategy):
+    plugin_api_version = {version}
+    def partition(self, poses, features, seed):
+        return np.zeros(len(poses), np.int64)
+'''
+
+
+def test_registry_refuses_a_plugin_written_for_another_api_version(plugin_dist):
+    from vpcframe.api import PLUGIN_API_VERSION
+
+    plugin_dist("api-dists", "3.0", {"vpcframe.strategies": {"future": "future_mod:Old",
+                                                             "current": "current_mod:Old"}},
+                {"future_mod": VERSIONED.format(version=PLUGIN_API_VERSION + 1),
+                 "current_mod": VERSIONED.format(version=PLUGIN_API_VERSION)})
+    registry = get_registry()
+    with pytest.raises(PluginLoadError) as exc:
+        registry.load("strategy", "future")
+    assert (f"Old declares plugin_api_version={PLUGIN_API_VERSION + 1}, but this vpcframe provides "
+            f"plugin API version {PLUGIN_API_VERSION}") in str(exc.value)
+    assert "api-dists==3.0" in str(exc.value)
+    assert registry.load("strategy", "current").plugin_api_version == PLUGIN_API_VERSION
+
+
+def test_public_api_names_import_and_stay_light():
+    code = ("import sys, vpcframe.api as api; [getattr(api, n) for n in api.__all__]; "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'torch', 'sklearn', 'mlflow'}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

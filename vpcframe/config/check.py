@@ -112,11 +112,15 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
     from vpcframe.config.store import register_configs
 
     register_configs(registry)
-    for variant in _variants([o for o, _ in rest]):
+    try:
+        variants = _variants([o for o, _ in rest])
+    except Exception:  # e.g. a glob() sweep: only Hydra's sweeper can expand it
+        return
+    for variant in variants:
         try:
             with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
                 cfg = compose(config_name="config", overrides=variant)
-        except HydraException:
+        except Exception:  # Hydra reports its own composition errors, with its own words
             return
         for _, (group, metric, key) in plugin_keys:
             section = cfg.metrics.get(metric) if metric else cfg.get(group)

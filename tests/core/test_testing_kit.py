@@ -72,7 +72,7 @@ def test_colorhist_passes_check_extractor():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["efficientnet_lite0", "alexnet"])
+@pytest.mark.parametrize("name", ["efficientnet_lite0", "alexnet", "resnet18"])
 def test_cnn_extractors_pass_check_extractor(name):
     params = {"image_size": 64} if name == "efficientnet_lite0" else {"weights": "none", "image_size": 64}
     assert check_extractor(get_registry().load("extractor", name), name, **params) > 0

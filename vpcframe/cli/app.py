@@ -17,12 +17,14 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from vpcframe.config.check import check_argv
 from vpcframe.config.store import register_configs
+from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking import names
 from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics, config_hash
 from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 from vpcframe.tracking.objective import parse_objective
-from vpcframe.tracking.params import default_run_name, flatten_config
+from vpcframe.tracking.params import flatten_config, job_run_name
 
 log = logging.getLogger("vpcframe")
 
@@ -52,7 +54,7 @@ def run_job(cfg: DictConfig) -> float | None:
     run = start_job_run(
         tracking_uri=str(cfg.tracking.uri),
         experiment=str(cfg.tracking.experiment),
-        run_name=cfg.tracking.run_name or default_run_name(resolved),
+        run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
         tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
               CONFIG_HASH_TAG: digest},
         parent_run_id=parent_run_id_from_env(),
@@ -81,10 +83,20 @@ def _hydra_entry(cfg: DictConfig) -> float | None:
 
 
 def main() -> None:
-    """Console-script entry: register plugin configs, then hand over to Hydra."""
+    """Console-script entry: register plugin configs, then hand over to Hydra
+    (``vpcframe new-plugin ...`` goes to :mod:`vpcframe.cli.new_plugin` instead)."""
+    if sys.argv[1:2] == ["new-plugin"]:
+        from vpcframe.cli.new_plugin import main as new_plugin_main
+
+        sys.exit(new_plugin_main(sys.argv[2:]))
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)
+    try:
+        check_argv(sys.argv[1:])  # plugin keys and broken plugins, before Hydra composes
+    except (PluginError, ValueError) as exc:
+        print(f"vpcframe: error: {exc}", file=sys.stderr)
+        sys.exit(1)
     _hydra_entry()
 
 

@@ -9,18 +9,20 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
-import traceback
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from vpcframe.cli import outcome, signals
 from vpcframe.config.store import register_configs
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 from vpcframe.tracking.params import default_run_name, flatten_config
+from vpcframe.tracking.redact import Redactor, install_log_filter
 
 log = logging.getLogger("vpcframe")
 
@@ -29,35 +31,49 @@ def run_job(cfg: DictConfig) -> float | None:
     """One Hydra job: validate, open the MLflow run, run the experiment, end the run.
 
     Returns ``test/sr_top5`` (for Hydra sweepers that optimise a value) when it was computed.
+    How a failed or interrupted job ends is :mod:`vpcframe.cli.outcome`.
     """
     from vpcframe.pipeline import build_parts, run_experiment
 
+    signals.install()
     hydra_cfg = HydraConfig.get()
     job_dir = Path(hydra_cfg.runtime.output_dir)
+    redactor = Redactor.for_uris(str(cfg.tracking.uri), os.environ.get("MLFLOW_TRACKING_URI", ""))
+    install_log_filter(redactor)
+    if hydra_cfg.output_subdir is not None:
+        redactor.rewrite_tree(job_dir / str(hydra_cfg.output_subdir))
     resolved = OmegaConf.to_container(cfg, resolve=True)
-    parts = build_parts(cfg)  # every parameter checked before the run exists
-
-    overrides = " ".join(hydra_cfg.overrides.task)
-    (job_dir / names.CONFIG_ARTIFACT).write_text(OmegaConf.to_yaml(resolved))
-    run = start_job_run(
-        tracking_uri=str(cfg.tracking.uri),
-        experiment=str(cfg.tracking.experiment),
-        run_name=cfg.tracking.run_name or default_run_name(resolved),
-        tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir)},
-        parent_run_id=parent_run_id_from_env(),
-        artifact_location=cfg.tracking.artifact_location,
-    )
+    try:
+        parts = build_parts(cfg)  # every parameter checked before the run exists
+        overrides = redactor(" ".join(hydra_cfg.overrides.task))
+        (job_dir / names.CONFIG_ARTIFACT).write_text(redactor(OmegaConf.to_yaml(resolved)))
+        with signals.deferred():
+            run = start_job_run(
+                tracking_uri=str(cfg.tracking.uri),
+                experiment=str(cfg.tracking.experiment),
+                run_name=cfg.tracking.run_name or default_run_name(resolved),
+                tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir)},
+                parent_run_id=parent_run_id_from_env(),
+                artifact_location=cfg.tracking.artifact_location,
+            )
+    except Exception as exc:
+        outcome.mark_job_dir(job_dir, exc, redactor)
+        if outcome.is_user_error(exc):
+            raise outcome.as_user_error(exc, redactor) from exc
+        raise
     status = "FAILED"
     try:
-        run.log_params(flatten_config(resolved))
+        run.log_params(redactor.mapping(flatten_config(resolved)))
         run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
         metrics = run_experiment(cfg, parts, job_dir, run)
         status = "FINISHED"
-    except KeyboardInterrupt:
-        status = "KILLED"
-        raise
-    except BaseException:
-        run.log_text(traceback.format_exc(), "error.txt")
+    except BaseException as caught:
+        exc = outcome.as_interrupt(caught)
+        status = outcome.record_failure(exc, run, job_dir, redactor)
+        if isinstance(exc, Exception) and outcome.is_user_error(exc):
+            raise outcome.as_user_error(exc, redactor) from exc
+        if exc is not caught:
+            raise exc from caught
         raise
     finally:
         run.end(status)
@@ -70,11 +86,17 @@ def _hydra_entry(cfg: DictConfig) -> float | None:
 
 
 def main() -> None:
-    """Console-script entry: register plugin configs, then hand over to Hydra."""
+    """Console-script entry: register plugin configs, then hand over to Hydra.
+
+    A job stopped by SIGTERM / SIGINT exits 143 / 130 with one line on stderr.
+    """
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)
-    _hydra_entry()
+    try:
+        _hydra_entry()
+    except signals.JobInterrupted as exc:
+        signals.report_and_exit(exc, "(MLflow run ended KILLED, job folder marked INTERRUPTED)")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,8 @@ from mlflow.tracking import MlflowClient
 
 from vpcframe import __version__
 from vpcframe.tracking import names
+from vpcframe.tracking.reachability import check_tracking_uri
+from vpcframe.tracking.redact import redact_uri
 
 log = logging.getLogger(__name__)
 
@@ -152,7 +154,10 @@ def start_job_run(
 
     ``artifact_location`` is ``tracking.artifact_location`` (a path or URI; ``None``:
     :func:`default_artifact_location`), used when the experiment has to be created.
+    Raises :class:`~vpcframe.tracking.reachability.TrackingUnreachableError` within seconds
+    when the store cannot be reached (before MLflow's own minutes of retries).
     """
+    check_tracking_uri(tracking_uri)
     client = MlflowClient(tracking_uri=tracking_uri)
     location = (artifact_location_uri(artifact_location) if artifact_location
                 else default_artifact_location(tracking_uri, experiment))
@@ -166,7 +171,7 @@ def start_job_run(
     all_tags.update({k: str(v) for k, v in (tags or {}).items()})
     run = client.create_run(experiment_id, run_name=run_name, tags=all_tags)
     log.info("MLflow run %s (%s) in experiment %r at %s", run.info.run_id, run_name, experiment,
-             tracking_uri)
+             redact_uri(tracking_uri))
     return JobRun(client, run.info.run_id, experiment_id, tracking_uri)
 
 

@@ -1,0 +1,102 @@
+"""How a job ends: its MLflow status, the marker left in its folder, and what the user sees.
+
+- A signal (:class:`~vpcframe.cli.signals.JobInterrupted`, or a bare ``KeyboardInterrupt``)
+  ends the run ``KILLED`` and writes ``<job_dir>/INTERRUPTED``.
+- Any other exception ends it ``FAILED``, logs ``error.txt`` (the traceback) to the run and
+  writes ``<job_dir>/FAILED``.
+- A user error (bad parameter, missing or malformed input, unreachable tracking store, disk
+  full, unwritable folder) reaches the terminal as one line, ``vpcframe: error: <message>``,
+  through Hydra's compact error path; ``HYDRA_FULL_ERROR=1`` shows the whole traceback.
+
+The marker files hold one line (the reason) and tell a later run, a sweep report or a person
+that the folder is partial.
+"""
+
+from __future__ import annotations
+
+import errno
+import signal
+import traceback
+from pathlib import Path
+from typing import Callable
+
+from hydra.errors import CompactHydraException
+
+from vpcframe.cli.signals import JobInterrupted
+from vpcframe.data.errors import DataError
+from vpcframe.tracking.reachability import TrackingUnreachableError
+
+INTERRUPTED_MARKER = "INTERRUPTED"
+FAILED_MARKER = "FAILED"
+
+#: ``OSError`` numbers reported as one line (the file system, not the code, is at fault).
+_USER_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOENT}
+
+
+class UserError(CompactHydraException):
+    """A one-line error for the terminal; ``__cause__`` holds the original exception."""
+
+
+def is_user_error(exc: BaseException) -> bool:
+    """True for errors whose message is the whole story (see the module docstring)."""
+    if isinstance(exc, (UserError, ValueError, DataError, TrackingUnreachableError)):
+        return True
+    return isinstance(exc, OSError) and exc.errno in _USER_ERRNOS
+
+
+def one_line(exc: BaseException) -> str:
+    """``exc``'s message on one line (a disk-full error says so)."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        where = f" writing {exc.filename}" if exc.filename else ""
+        text = f"no space left on device{where}"
+    elif isinstance(exc, OSError) and exc.filename:
+        text = f"{exc.strerror or exc}: {exc.filename}"
+    else:
+        text = str(exc) or type(exc).__name__
+    return " ".join(text.split())
+
+
+def as_user_error(exc: BaseException, redact: Callable[[str], str] = str) -> UserError:
+    # Hydra adds its own line after it: "Set the environment variable HYDRA_FULL_ERROR=1 ...".
+    return UserError(f"vpcframe: error: {redact(one_line(exc))}")
+
+
+def as_interrupt(exc: BaseException) -> BaseException:
+    """Lightning's ``SIGTERMException`` (a bare ``SystemExit``, exit status 0, raised when
+    SIGTERM reached ``fit`` without vpcframe's handler) as :class:`JobInterrupted`."""
+    from pytorch_lightning.utilities.exceptions import SIGTERMException
+
+    return JobInterrupted(signal.SIGTERM) if isinstance(exc, SIGTERMException) else exc
+
+
+def mlflow_status(exc: BaseException) -> str:
+    return "KILLED" if isinstance(exc, (JobInterrupted, KeyboardInterrupt)) else "FAILED"
+
+
+def mark_job_dir(job_dir: Path, exc: BaseException, redact: Callable[[str], str] = str) -> Path | None:
+    """Write the INTERRUPTED / FAILED marker into ``job_dir`` (best effort: a full disk or a
+    removed folder must not hide the original error). Returns the marker's path."""
+    name = INTERRUPTED_MARKER if mlflow_status(exc) == "KILLED" else FAILED_MARKER
+    path = Path(job_dir) / name
+    try:
+        path.write_text(redact(f"{type(exc).__name__}: {one_line(exc)}") + "\n")
+    except OSError:
+        return None
+    return path
+
+
+def record_failure(exc: BaseException, run, job_dir: Path,
+                   redact: Callable[[str], str] = str) -> str:
+    """Mark the folder, log the traceback of a crash to the run; return the MLflow status."""
+    status = mlflow_status(exc)
+    mark_job_dir(job_dir, exc, redact)
+    if status == "FAILED" and run is not None:
+        try:
+            run.log_text(redact(traceback.format_exc()), "error.txt")
+        except Exception:  # the store may be the thing that failed; the status still matters
+            pass
+    return status
+
+
+__all__ = ["FAILED_MARKER", "INTERRUPTED_MARKER", "UserError", "as_interrupt", "as_user_error",
+           "is_user_error", "mark_job_dir", "mlflow_status", "one_line", "record_failure"]

@@ -1,0 +1,137 @@
+"""Keep credentials of a tracking URI out of everything a job writes or prints.
+
+A URI such as ``http://user:secret@host:5000/?token=abc`` carries secrets in its userinfo and
+in query parameters. :class:`Redactor` replaces them with ``***`` in any text: MLflow params
+and tags, the stored ``config.yaml``, Hydra's ``.hydra/`` files, log records, stdout.
+Authenticate with ``MLFLOW_TRACKING_USERNAME`` / ``MLFLOW_TRACKING_PASSWORD`` (or
+``MLFLOW_TRACKING_TOKEN``) instead; MLflow reads them from the environment and nothing of
+them is ever written.
+
+Contract: ``Redactor(secrets)(text)`` returns ``text`` with every occurrence of each secret
+(and of its percent-encoded form) replaced by ``***``, and with the userinfo of any
+``scheme://user[:password]@`` URI in it replaced by ``***@``. Redaction is idempotent.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping
+from urllib.parse import parse_qsl, quote, unquote, urlsplit
+
+MASK = "***"
+
+#: Query parameter names whose values are secrets (compared lower-case, substring match).
+SECRET_QUERY_WORDS = ("password", "passwd", "pwd", "secret", "token", "key", "sig", "signature",
+                      "credential", "auth")
+
+_USERINFO = re.compile(r"(?P<scheme>[A-Za-z][A-Za-z0-9+.\-]*://)(?P<userinfo>[^/@\s'\"]+)@")
+
+
+def uri_secrets(uri: str) -> list[str]:
+    """The secret substrings of ``uri``: its userinfo, its password and the values of
+    query parameters whose name looks secret. Empty for a URI without any."""
+    try:
+        parts = urlsplit(uri)
+    except ValueError:
+        return []
+    found: list[str] = []
+    if "@" in parts.netloc:
+        userinfo = parts.netloc.rsplit("@", 1)[0]
+        found.append(userinfo)
+        # The password alone too (it may be printed apart from its URI); the user name alone
+        # is not a secret and could be an ordinary word ("postgres").
+        if ":" in userinfo and userinfo.split(":", 1)[1]:
+            found.append(userinfo.split(":", 1)[1])
+    for name, value in parse_qsl(parts.query, keep_blank_values=False):
+        if value and any(word in name.lower() for word in SECRET_QUERY_WORDS):
+            found.append(value)
+    return found
+
+
+def redact_uri(uri: str) -> str:
+    """``uri`` with its userinfo and secret query values masked (the form safe to print)."""
+    return Redactor(uri_secrets(uri))(uri)
+
+
+@dataclass
+class Redactor:
+    """Replace known secrets (and any URI userinfo) in text; see the module docstring."""
+
+    secrets: Iterable[str] = ()
+    _needles: list[str] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        needles: set[str] = set()
+        for secret in self.secrets:
+            if secret and secret != MASK and len(secret) >= 3:
+                needles.update({secret, unquote(secret), quote(secret, safe="")})
+        # Longest first, so a userinfo "user:pw" is masked whole before "user" alone.
+        self._needles = sorted(needles, key=len, reverse=True)
+
+    @classmethod
+    def for_uris(cls, *uris: str) -> "Redactor":
+        return cls([s for uri in uris if uri for s in uri_secrets(str(uri))])
+
+    def __call__(self, text: str) -> str:
+        text = _USERINFO.sub(lambda m: m.group("scheme") + MASK + "@", text)
+        for needle in self._needles:
+            text = text.replace(needle, MASK)
+        return text
+
+    def mapping(self, values: Mapping[str, str]) -> dict[str, str]:
+        return {k: self(str(v)) for k, v in values.items()}
+
+    def rewrite_file(self, path: Path) -> None:
+        """Redact a text file in place (no-op when absent or already clean)."""
+        path = Path(path)
+        if not path.is_file():
+            return
+        text = path.read_text()
+        clean = self(text)
+        if clean != text:
+            tmp = path.with_name(path.name + ".redact.tmp")
+            tmp.write_text(clean)
+            tmp.replace(path)
+
+    def rewrite_tree(self, folder: Path, suffixes: tuple[str, ...] = (".yaml", ".log")) -> None:
+        """Redact every text file ending in ``suffixes`` under ``folder``."""
+        folder = Path(folder)
+        if folder.is_dir():
+            for path in sorted(folder.rglob("*")):
+                if path.suffix in suffixes:
+                    self.rewrite_file(path)
+
+
+class RedactingFilter(logging.Filter):
+    """A logging filter that redacts each record's formatted message (and drops its args)."""
+
+    def __init__(self, redactor: Redactor) -> None:
+        super().__init__("vpcframe.redact")
+        self.redactor = redactor
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        try:
+            message = record.getMessage()
+        except Exception:  # a malformed record: leave it to the formatter's own error path
+            return True
+        clean = self.redactor(message)
+        if clean != message or record.args:
+            record.msg, record.args = clean, None
+        return True
+
+
+def install_log_filter(redactor: Redactor, logger: logging.Logger | None = None) -> None:
+    """Attach a :class:`RedactingFilter` to every handler of ``logger`` (the root logger by
+    default), replacing one attached earlier, so console and file logs are both redacted."""
+    logger = logger or logging.getLogger()
+    for handler in logger.handlers:
+        for old in [f for f in handler.filters if isinstance(f, RedactingFilter)]:
+            handler.removeFilter(old)
+        handler.addFilter(RedactingFilter(redactor))
+
+
+__all__ = ["MASK", "Redactor", "RedactingFilter", "install_log_filter", "redact_uri",
+           "uri_secrets"]

@@ -22,7 +22,7 @@ from vpcframe.config.store import register_configs
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 from vpcframe.tracking.params import default_run_name, flatten_config
-from vpcframe.tracking.redact import Redactor, install_log_filter
+from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
 
 log = logging.getLogger("vpcframe")
 
@@ -38,8 +38,8 @@ def run_job(cfg: DictConfig) -> float | None:
     signals.install()
     hydra_cfg = HydraConfig.get()
     job_dir = Path(hydra_cfg.runtime.output_dir)
-    redactor = Redactor.for_uris(str(cfg.tracking.uri), os.environ.get("MLFLOW_TRACKING_URI", ""))
-    install_log_filter(redactor)
+    redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(cfg.tracking.uri))
+    install_redaction(redactor)
     if hydra_cfg.output_subdir is not None:
         redactor.rewrite_tree(job_dir / str(hydra_cfg.output_subdir))
     resolved = OmegaConf.to_container(cfg, resolve=True)
@@ -90,6 +90,7 @@ def main() -> None:
 
     A job stopped by SIGTERM / SIGINT exits 143 / 130 with one line on stderr.
     """
+    install_redaction(secrets_of_command_line(sys.argv[1:], os.environ))
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)

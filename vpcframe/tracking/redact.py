@@ -105,33 +105,79 @@ class Redactor:
                     self.rewrite_file(path)
 
 
-class RedactingFilter(logging.Filter):
-    """A logging filter that redacts each record's formatted message (and drops its args)."""
+_FACTORY_STATE: dict[str, object] = {}
 
-    def __init__(self, redactor: Redactor) -> None:
-        super().__init__("vpcframe.redact")
-        self.redactor = redactor
 
-    def filter(self, record: logging.LogRecord) -> bool:
+def install_log_redaction(redactor: Redactor) -> None:
+    """Redact every log record of this process from now on, whatever handler writes it.
+
+    It wraps the log-record factory (``logging.setLogRecordFactory``), so it survives Hydra
+    reconfiguring the handlers after a job (Hydra logs "Error executing job with overrides:
+    [...]" through its own, freshly configured handlers). Installing again replaces the
+    redactor; the original factory is wrapped once.
+    """
+    _FACTORY_STATE["redactor"] = redactor
+    if "base" in _FACTORY_STATE:
+        return
+    base = logging.getLogRecordFactory()
+    _FACTORY_STATE["base"] = base
+
+    def factory(*args, **kwargs) -> logging.LogRecord:
+        record = base(*args, **kwargs)
+        current = _FACTORY_STATE["redactor"]
         try:
             message = record.getMessage()
         except Exception:  # a malformed record: leave it to the formatter's own error path
-            return True
-        clean = self.redactor(message)
-        if clean != message or record.args:
+            return record
+        clean = current(message)  # type: ignore[operator]
+        if clean != message:
             record.msg, record.args = clean, None
-        return True
+        return record
+
+    logging.setLogRecordFactory(factory)
 
 
-def install_log_filter(redactor: Redactor, logger: logging.Logger | None = None) -> None:
-    """Attach a :class:`RedactingFilter` to every handler of ``logger`` (the root logger by
-    default), replacing one attached earlier, so console and file logs are both redacted."""
-    logger = logger or logging.getLogger()
-    for handler in logger.handlers:
-        for old in [f for f in handler.filters if isinstance(f, RedactingFilter)]:
-            handler.removeFilter(old)
-        handler.addFilter(RedactingFilter(redactor))
+class _RedactingStream:
+    """A text stream that redacts what is written, then passes it on (all else delegated)."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        redactor = _FACTORY_STATE.get("redactor")
+        if redactor is not None and isinstance(text, str):
+            text = redactor(text)  # type: ignore[operator]
+        return self._stream.write(text)
+
+    def writelines(self, lines) -> None:
+        for line in lines:
+            self.write(line)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
-__all__ = ["MASK", "Redactor", "RedactingFilter", "install_log_filter", "redact_uri",
-           "uri_secrets"]
+def install_redaction(redactor: Redactor) -> None:
+    """Redact log records (:func:`install_log_redaction`) and everything written to
+    ``sys.stdout`` / ``sys.stderr`` (Hydra writes the overrides of a failed job straight to
+    stderr). Idempotent; a later call replaces the redactor (e.g. with the secrets of the
+    composed config added to those of the command line)."""
+    install_log_redaction(redactor)
+    import sys
+
+    for name in ("stdout", "stderr"):
+        stream = getattr(sys, name)
+        if stream is not None and not isinstance(stream, _RedactingStream):
+            setattr(sys, name, _RedactingStream(stream))
+
+
+def secrets_of_command_line(argv: Iterable[str], env: Mapping[str, str], *uris: str) -> Redactor:
+    """A redactor for the URIs given on the command line (``key=scheme://...``), in
+    ``MLFLOW_TRACKING_URI`` and in ``uris``: the first two are known before Hydra prints or
+    writes anything."""
+    given = [arg.split("=", 1)[-1] for arg in argv if "://" in arg]
+    return Redactor.for_uris(*given, env.get("MLFLOW_TRACKING_URI", ""), *uris)
+
+
+__all__ = ["MASK", "Redactor", "install_log_redaction", "install_redaction", "redact_uri",
+           "secrets_of_command_line", "uri_secrets"]

@@ -1,0 +1,76 @@
+"""What a user sees when a job fails: one line for a bad input, the traceback only with
+HYDRA_FULL_ERROR=1; a crash (a plugin that raises) ends the run FAILED and marks the folder."""
+
+from __future__ import annotations
+
+import pytest
+from mlflow.tracking import MlflowClient
+from reliability_helpers import TINY, env_without_tracking, job_dirs, only_run, run
+
+from tests.conftest import write_plugin_dist
+
+pytestmark = pytest.mark.slow
+
+
+def _error_lines(stderr: str) -> list[str]:
+    return [ln for ln in stderr.splitlines() if ln.startswith("vpcframe: error:")]
+
+
+def test_validation_error_is_one_line_naming_the_key(tmp_path):
+    outputs = tmp_path / "outputs"
+    job = run([*TINY, "strategy.K=0"], outputs, tmp_path / "cache", timeout=300)
+    assert job.proc.returncode == 1
+    lines = _error_lines(job.stderr)
+    assert lines == ["vpcframe: error: strategy.K must be an integer >= 1, got 0"], job.stderr
+    assert "Traceback" not in job.stderr and 'File "' not in job.stderr, job.stderr
+    # Checked before the run exists: no run in the store.
+    client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
+    exp = client.get_experiment_by_name("vpcframe")
+    assert exp is None or not client.search_runs([exp.experiment_id])
+
+
+def test_validation_error_traceback_with_hydra_full_error(tmp_path):
+    env = env_without_tracking(HYDRA_FULL_ERROR="1")
+    job = run([*TINY, "strategy.K=0"], tmp_path / "outputs", tmp_path / "cache", env=env,
+              timeout=300)
+    assert job.proc.returncode == 1
+    assert "Traceback" in job.stderr and "strategy.K must be an integer >= 1" in job.stderr
+
+
+RAISING_PLUGIN = '''
+from dataclasses import dataclass
+from vpcframe.plugins.contracts import Strategy, StrategyConfig
+
+@dataclass
+class BoomConfig(StrategyConfig):
+    K: int = 5
+
+class BoomStrategy(Strategy):
+    config_class = BoomConfig
+    needs_features = False
+
+    def partition(self, poses, features, seed):
+        raise RuntimeError("boom: the plugin failed on purpose")
+'''
+
+
+def test_plugin_that_raises_ends_run_failed_with_traceback(tmp_path):
+    site = write_plugin_dist(tmp_path / "site", "vpc-boom", "0.1",
+                             {"vpcframe.strategies": {"boom": "vpc_boom:BoomStrategy"}},
+                             {"vpc_boom": RAISING_PLUGIN})
+    env = env_without_tracking()
+    env["PYTHONPATH"] = f"{site}:{env.get('PYTHONPATH', '')}"
+    outputs = tmp_path / "outputs"
+    job = run([*TINY, "strategy=boom"], outputs, tmp_path / "cache", env=env, timeout=300)
+    assert job.proc.returncode == 1, job.stderr[-3000:]
+    # A crash keeps its traceback on the terminal (it is a bug to report, not a bad input).
+    assert "Traceback" in job.stderr or "boom: the plugin failed on purpose" in job.stderr
+    uri = f"sqlite:///{outputs}/mlflow.db"
+    found = only_run(uri)
+    assert found.info.status == "FAILED" and found.info.end_time is not None
+    client = MlflowClient(uri)
+    error = client.download_artifacts(found.info.run_id, "error.txt", str(tmp_path))
+    assert "boom: the plugin failed on purpose" in open(error).read()
+    (job_dir,) = job_dirs(outputs)
+    assert "boom: the plugin failed on purpose" in (job_dir / "FAILED").read_text()
+    assert not (job_dir / "INTERRUPTED").exists()

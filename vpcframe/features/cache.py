@@ -8,24 +8,32 @@ descriptors once, including when its jobs run in parallel processes: computing h
 lock per key, and files are written to a temporary name and moved in place (``os.replace``),
 so a reader never sees half a file.
 
+Computing and reading give the same result *and leave the same global random state*:
+extraction runs inside :func:`isolated_global_rng` (iterating a DataLoader draws a seed from
+torch's global generator), so the stages after it (head initialisation, augmentation) do not
+depend on whether the descriptors came from the cache.
+
 An entry whose array cannot be read or disagrees with its manifest (shape, dtype, size, SHA-256
 of the data, key inputs) is recomputed, with a :class:`FeatureCacheWarning`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import hashlib
 import json
 import logging
 import os
+import random
 import time
 import uuid
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
+import torch
 from filelock import FileLock
 
 from vpcframe import __version__
@@ -110,6 +118,19 @@ def _read_entry(
     if meta.get("sha256") != _sha256_array(array):
         return None, f"{npy.name} content does not match its manifest's SHA-256"
     return array, None
+
+
+@contextlib.contextmanager
+def isolated_global_rng() -> Iterator[None]:
+    """Run the block with torch's (CPU), NumPy's and Python's global random states restored
+    afterwards, so that whatever it draws leaves no trace on later stages."""
+    np_state, py_state = np.random.get_state(), random.getstate()
+    with torch.random.fork_rng(devices=[]):
+        try:
+            yield
+        finally:
+            np.random.set_state(np_state)
+            random.setstate(py_state)
 
 
 def _atomic_write(path: Path, write: Any) -> None:
@@ -197,10 +218,11 @@ def compute_descriptors(
             )
         log.info("computing %s features of %s (%d images)", label, session.name, shape[0])
         t0 = time.perf_counter()
-        array = extract_descriptors(
-            extractor, session.images, batch_size=batch_size, num_workers=num_workers,
-            progress=progress, device=device,
-            desc=f"{label} features {session.name}",
-        )
+        with isolated_global_rng():
+            array = extract_descriptors(
+                extractor, session.images, batch_size=batch_size, num_workers=num_workers,
+                progress=progress, device=device,
+                desc=f"{label} features {session.name}",
+            )
         _write_entry(npy, manifest, key, inputs, session, array, time.perf_counter() - t0)
     return array

@@ -76,8 +76,14 @@ def test_key_changes_with_files_order_and_transform(pngs, tmp_path):
     assert image_cache.cache_key(pngs, ImageTransform(9)) != key
     assert image_cache.cache_key(pngs, ImageTransform(8, rotate_cw=90)) != key
     assert image_cache.cache_key(pngs, ImageTransform(8, resample="nearest")) != key
+    # The key is the files' content identity: a new modification time alone keeps it
+    # (copied data reuses the cache), a change of content of the same size does not.
     st = pngs[2].stat()
     os.utime(pngs[2], ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    assert image_cache.cache_key(pngs, ImageTransform(8)) == key
+    data = bytearray(pngs[2].read_bytes())
+    data[-1] ^= 0xFF
+    pngs[2].write_bytes(bytes(data))
     assert image_cache.cache_key(pngs, ImageTransform(8)) != key
 
 

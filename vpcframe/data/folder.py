@@ -28,6 +28,7 @@ import numpy as np
 from vpcframe.data import image_cache
 from vpcframe.data.errors import DataFormatError, MissingDataError
 from vpcframe.data.image_io import ImageTransform
+from vpcframe.data.overlap import check_pose_overlap
 from vpcframe.data.params import BAD_IMAGE_POLICIES, check_name, check_optional_folder
 from vpcframe.data.poses import heading_from_track, subsample_indices
 from vpcframe.data.session import build_session
@@ -227,24 +228,22 @@ def read_pose_table(csv: Path, folder: Path, config: FolderConfig) -> _PoseTable
     return _PoseTable(paths, Poses(utime, xy, yaw), n_invalid, was_sorted)
 
 
-def load_folder_session(
-    folder: Path, config: FolderConfig, image_size: int, cache_dir: Path
-) -> Session:
-    """Load one bring-your-own session from ``folder`` with the CSV and policies of ``config``
-    (its ``root``/``train``/``test`` are not used here).
+@dataclass(frozen=True)
+class FolderSelection:
+    """One session's images chosen for loading, before any decoding (see
+    :func:`select_folder_images`)."""
 
-    Returns:
-        A session named after the folder: images ``(N, image_size, image_size, 3)`` uint8
-        (read-only memmap), time-sorted poses, a fingerprint of the files, transform and poses,
-        and ``info`` with the counts of dropped rows/images.
+    csv: Path
+    table: _PoseTable
+    missing: list[Path]
+    n_listed: int
+    paths: list[Path]
+    poses: Poses
 
-    Raises:
-        MissingDataError: missing folder, CSV, or (``on_missing_image=error``) image.
-        DataFormatError: a missing column, no usable row, or no decodable image.
-        BadImageError: an undecodable image with ``on_bad_image=error``.
-    """
-    size = check_int("image_size", image_size, 1)
-    transform = ImageTransform(size, rotate_cw=config.rotate_cw)
+
+def select_folder_images(folder: Path, config: FolderConfig) -> FolderSelection:
+    """Read the CSV, drop absent images, subsample; decodes no image (raises like
+    :func:`load_folder_session`)."""
     folder = Path(folder)
     csv = check_folder_session(folder, config)
     table = read_pose_table(csv, folder, config)
@@ -264,7 +263,32 @@ def load_folder_session(
     if not paths:
         raise DataFormatError(f"none of the images named in {csv} exists")
     keep = subsample_indices(poses, config.every_nth, config.min_distance_m)
-    poses, paths = poses.subset(keep), [paths[i] for i in keep]
+    return FolderSelection(csv, table, missing, len(exists), [paths[i] for i in keep],
+                           poses.subset(keep))
+
+
+def load_folder_session(
+    folder: Path, config: FolderConfig, image_size: int, cache_dir: Path,
+    selection: FolderSelection | None = None,
+) -> Session:
+    """Load one bring-your-own session from ``folder`` with the CSV and policies of ``config``
+    (its ``root``/``train``/``test`` are not used here).
+
+    Returns:
+        A session named after the folder: images ``(N, image_size, image_size, 3)`` uint8
+        (read-only memmap), time-sorted poses, a fingerprint of the files, transform and poses,
+        and ``info`` with the counts of dropped rows/images.
+
+    Raises:
+        MissingDataError: missing folder, CSV, or (``on_missing_image=error``) image.
+        DataFormatError: a missing column, no usable row, or no decodable image.
+        BadImageError: an undecodable image with ``on_bad_image=error``.
+    """
+    size = check_int("image_size", image_size, 1)
+    transform = ImageTransform(size, rotate_cw=config.rotate_cw)
+    folder = Path(folder)
+    sel = selection or select_folder_images(folder, config)
+    csv, table, missing, poses, paths = sel.csv, sel.table, sel.missing, sel.poses, sel.paths
 
     cached = image_cache.load_or_build(
         paths, transform, cache_dir, label=f"folder-{folder.name}",
@@ -280,7 +304,7 @@ def load_folder_session(
         "rows_were_sorted": table.was_sorted,
         "n_missing_images": len(missing),
         "missing_images": [str(p.name) for p in missing[:MAX_LISTED]],
-        "n_subsampled_out": len(exists) - len(missing) - len(keep),
+        "n_subsampled_out": sel.n_listed - len(missing) - len(paths),
         "n_bad_images": len(cached.bad),
         "bad_images": [Path(b).name for b in cached.bad[:MAX_LISTED]],
         "n_images": len(cached.kept),
@@ -317,7 +341,10 @@ class FolderDataset(Dataset):
 
     def load(self, image_size: int, cache_dir: Path) -> SessionPair:
         """Both sessions at ``image_size²`` (see :func:`load_folder_session`)."""
-        root = Path(self.config.root)
-        train = load_folder_session(root / self.config.train, self.config, image_size, cache_dir)
-        test = load_folder_session(root / self.config.test, self.config, image_size, cache_dir)
+        root, c = Path(self.config.root), self.config
+        # Both sessions' CSVs and images listed, and their overlap checked, before decoding.
+        selections = [select_folder_images(root / name, c) for name in (c.train, c.test)]
+        check_pose_overlap(selections[0].poses, selections[1].poses, c.train, c.test)
+        train, test = (load_folder_session(root / name, c, image_size, cache_dir, selection=sel)
+                       for name, sel in zip((c.train, c.test), selections))
         return SessionPair(train=train, test=test)

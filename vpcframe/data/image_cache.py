@@ -1,13 +1,18 @@
 """Decode-once image cache: a list of image files → one read-only ``(K, S, S, 3)`` uint8 memmap.
 
 The cache file is ``<cache_dir>/images/<label>-<key[:20]>.npy`` with a JSON sidecar
-(``.json``) that records which sources decoded and which did not. The key is the SHA-256 of
+(``.json``) that records which sources decoded and which did not, and the SHA-256 of the
+array's bytes (checked on every open: a zeroed, truncated or otherwise damaged entry is rebuilt,
+never used). The key is the SHA-256 of
 
-* every source file's absolute path, size and modification time (ns), in order, and
+* every source file's *content identity*, in order: its path relative to the sources' common
+  folder, its size, and the SHA-256 of its first and last 4 KiB (see
+  :func:`source_signature`), and
 * the :class:`~vpcframe.data.image_io.ImageTransform` (size, rotation, resampling filter),
 
 so editing, adding, removing or reordering a file, or asking for another size, builds a new
-cache; anything else reuses it without decoding a single image.
+cache, while moving or copying the dataset folder (absolute paths and modification times
+change, content does not) reuses it without decoding a single image.
 
 Writing is atomic and safe across processes: the array is built in a temporary file next to the
 target, under a file lock (``<name>.lock``, via ``filelock``) so that parallel jobs (a Hydra
@@ -44,7 +49,9 @@ from vpcframe.data.params import BAD_IMAGE_POLICIES
 log = logging.getLogger(__name__)
 
 #: Bumped when the on-disk format or the decoding changes meaning.
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
+#: Bytes read from each end of a source file for its content identity.
+IDENTITY_BYTES = 4096
 _CHUNK_ROWS = 256
 
 
@@ -70,21 +77,49 @@ class CachedImages:
     n_decoded: int
 
 
-def source_signature(sources: Sequence[Path]) -> list[tuple[str, int, int]]:
-    """``(absolute path, size in bytes, mtime in ns)`` of each source, in order.
+def _common_folder(paths: Sequence[Path]) -> Path:
+    if not paths:
+        return Path("/")
+    return Path(os.path.commonpath([str(p.parent) for p in paths]))
+
+
+def _head_tail_sha256(path: Path, size: int) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        digest.update(f.read(IDENTITY_BYTES))
+        if size > IDENTITY_BYTES:
+            f.seek(max(IDENTITY_BYTES, size - IDENTITY_BYTES))
+            digest.update(f.read(IDENTITY_BYTES))
+    return digest.hexdigest()[:32]
+
+
+def source_signature(sources: Sequence[Path]) -> list[tuple[str, int, str]]:
+    """``(path relative to the sources' common folder, size in bytes, SHA-256 of the first and
+    last IDENTITY_BYTES)`` of each source, in order: the content identity of the list, the
+    same wherever the folder lives.
 
     Raises:
         MissingDataError: a source does not exist (the message names it).
     """
+    paths = [Path(src).absolute() for src in sources]
+    common = _common_folder(paths)
     out = []
-    for src in sources:
-        p = Path(src).absolute()
+    for p in paths:
         try:
-            st = p.stat()
+            size = int(p.stat().st_size)
+            identity = _head_tail_sha256(p, size)
         except FileNotFoundError:
             raise MissingDataError(f"image file not found: {p}") from None
-        out.append((str(p), int(st.st_size), int(st.st_mtime_ns)))
+        out.append((p.relative_to(common).as_posix(), size, identity))
     return out
+
+
+def array_sha256(images: np.ndarray) -> str:
+    """Hex SHA-256 of the array's bytes in C order (read in chunks of rows)."""
+    digest = hashlib.sha256()
+    for start in range(0, len(images), _CHUNK_ROWS):
+        digest.update(np.ascontiguousarray(images[start:start + _CHUNK_ROWS]).reshape(-1).view(np.uint8))
+    return digest.hexdigest()
 
 
 def cache_key(sources: Sequence[Path], transform: image_io.ImageTransform) -> str:
@@ -164,6 +199,8 @@ def _open_cached(
         expected = (len(kept), size, size, 3)
         if meta.get("key") != key or images.dtype != np.uint8 or images.shape != expected:
             raise ValueError(f"shape {images.shape} {images.dtype} does not match its sidecar")
+        if meta.get("sha256") != array_sha256(images):
+            raise ValueError("its content does not match the SHA-256 in its sidecar")
     except (OSError, ValueError, KeyError, TypeError) as exc:
         log.warning("ignoring unusable image cache %s (%s); rebuilding it", npy, exc)
         return None
@@ -243,10 +280,11 @@ def _build(
             return CachedImages(empty, np.zeros(0, np.int64), tuple(bad), key, None, n_decoded=n)
         if len(kept) < n:
             tmp = _compact(tmp, len(kept), npy, tmp_paths)
+        checksum = array_sha256(np.load(tmp, mmap_mode="r"))
         os.replace(tmp, npy)
         meta = {"format": CACHE_FORMAT, "key": key, "label": label, "n_sources": n,
                 "transform": transform.cache_key(), "kept": kept, "bad": bad,
-                "bad_reasons": reasons}
+                "bad_reasons": reasons, "sha256": checksum}
         tmp_meta = _tmp_name(meta_path)
         tmp_paths.append(tmp_meta)
         tmp_meta.write_text(json.dumps(meta))

@@ -3,7 +3,10 @@
 :func:`read_image` decodes TIFF (JPEG-compressed included: NCLT's Ladybug3 frames) with
 ``tifffile`` + ``imagecodecs`` and falls back to Pillow; JPEG/PNG/BMP go to Pillow. Whatever the
 file holds (grey, RGBA, 16-bit) comes out as ``(H, W, 3)`` uint8 RGB. Any failure raises
-:class:`~vpcframe.data.errors.BadImageError` naming the file.
+:class:`~vpcframe.data.errors.BadImageError` naming the file. A TIFF whose strips or tiles
+reach past the end of the file (a truncated download or copy) is rejected before decoding:
+the JPEG decoder would otherwise fill the missing part and return an image of the right
+shape with most pixels wrong.
 
 :class:`ImageTransform` is the per-image work after decoding (rotation to upright, resize to a
 square); its :meth:`~ImageTransform.cache_key` enters the image cache key.
@@ -56,6 +59,31 @@ def to_rgb_uint8(array: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+class TruncatedTiffError(ValueError):
+    """The TIFF's image data extends beyond the end of the file."""
+
+
+def check_tiff_complete(path: Path) -> None:
+    """Raise :class:`TruncatedTiffError` when a strip or tile of the first page ends after
+    the last byte of the file (offsets + byte counts from the IFD against the file size).
+    A file whose header cannot be parsed at all is left to the decoders."""
+    import tifffile
+
+    size = Path(path).stat().st_size
+    try:
+        with tifffile.TiffFile(path) as tif:
+            if not tif.pages:
+                return
+            page = tif.pages[0]
+            ends = [int(o) + int(c) for o, c in zip(page.dataoffsets, page.databytecounts)]
+    except Exception:  # unparsable header: the decoders report it
+        return
+    if ends and max(ends) > size:
+        raise TruncatedTiffError(
+            f"truncated TIFF: its image data ends at byte {max(ends)} but the file has {size} bytes"
+        )
+
+
 def _read_tifffile(path: Path) -> np.ndarray:
     import tifffile
 
@@ -85,6 +113,11 @@ def read_image(path: Path) -> np.ndarray:
     """
     path = Path(path)
     is_tiff = path.suffix.lower() in TIFF_SUFFIXES
+    if is_tiff:
+        try:
+            check_tiff_complete(path)
+        except (TruncatedTiffError, OSError) as exc:
+            raise BadImageError(path, str(exc)) from None
     readers = (_read_tifffile, _read_pillow) if is_tiff else (_read_pillow,)
     reasons = []
     for reader in readers:

@@ -13,7 +13,9 @@ files). Loading it:
    ``image_size²`` and caches them as a read-only memmap (:mod:`vpcframe.data.image_cache`);
    undecodable files follow ``on_bad_image`` (``info["n_bad_images"]``).
 
-Every path problem is reported before any image is decoded.
+Every path problem is reported before any image is decoded. :class:`NCLTDataset` goes further:
+it selects both sessions (layout, ground truth, poses) and checks that they overlap
+(:mod:`vpcframe.data.overlap`) before decoding an image of either.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 from vpcframe.data import image_cache, nclt_layout
 from vpcframe.data.errors import DataFormatError
 from vpcframe.data.image_io import ImageTransform
+from vpcframe.data.overlap import check_pose_overlap
 from vpcframe.data.params import BAD_IMAGE_POLICIES, check_name, check_optional_folder
 from vpcframe.data.poses import interpolate_poses, subsample_indices
 from vpcframe.data.session import build_session
@@ -139,6 +142,7 @@ def load_nclt_session(
     every_nth: int = 1,
     min_distance_m: float = 0.0,
     on_bad_image: str = "skip",
+    selection: ImageSelection | None = None,
 ) -> Session:
     """Load one NCLT session (a date, a camera) as an upright, square, cached :class:`Session`.
 
@@ -150,6 +154,8 @@ def load_nclt_session(
         cache_dir: where the decoded images are cached (``<cache_dir>/images/``).
         every_nth, min_distance_m: subsampling (see :func:`~vpcframe.data.poses.subsample_indices`).
         on_bad_image: ``"skip"`` or ``"error"``.
+        selection: the result of :func:`select_images` for these arguments, when the caller
+            has it already (it is not recomputed).
 
     Returns:
         A session named ``date``: images ``(N, image_size, image_size, 3)`` uint8 (read-only
@@ -171,7 +177,7 @@ def load_nclt_session(
     min_distance_m = check_real("dataset.min_distance_m", min_distance_m, 0)
     check_choice("dataset.on_bad_image", on_bad_image, BAD_IMAGE_POLICIES)
     root = Path(root)
-    sel = select_images(root, date, camera, every_nth, min_distance_m)
+    sel = selection or select_images(root, date, camera, every_nth, min_distance_m)
 
     cached = image_cache.load_or_build(
         sel.paths, transform, cache_dir, label=f"nclt-{date}-cam{camera}",
@@ -226,12 +232,17 @@ class NCLTDataset(Dataset):
         """Both sessions at ``image_size²`` (see :func:`load_nclt_session`)."""
         c = self.config
         check_int("image_size", image_size, 1)
+        dates = (c.train_date, c.test_date)
+        # Both sessions' layout and ground truth, and their overlap, before any decoding.
+        selections = [select_images(Path(c.root), date, c.camera, c.every_nth, c.min_distance_m)
+                      for date in dates]
+        check_pose_overlap(selections[0].poses, selections[1].poses, c.train_date, c.test_date)
         sessions = [
             load_nclt_session(
                 Path(c.root), date, c.camera, image_size, Path(cache_dir),
                 every_nth=c.every_nth, min_distance_m=c.min_distance_m,
-                on_bad_image=c.on_bad_image,
+                on_bad_image=c.on_bad_image, selection=sel,
             )
-            for date in (c.train_date, c.test_date)
+            for date, sel in zip(dates, selections)
         ]
         return SessionPair(train=sessions[0], test=sessions[1])

@@ -160,9 +160,32 @@ def write_world(params: GenerationParams, out_dir: Path, progress: bool = True) 
     return summary
 
 
+def _file_sizes(folder: Path) -> dict[str, int]:
+    return {p.relative_to(folder).as_posix(): p.stat().st_size
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != COMPLETE_MARKER}
+
+
 def is_complete(folder: Path) -> bool:
-    """Whether ``folder`` holds a fully generated world."""
-    return (Path(folder) / COMPLETE_MARKER).is_file()
+    """Whether ``folder`` holds a fully generated world: its completion marker exists and every
+    file the marker lists is present with its recorded size (a marker of an older version,
+    without the list, is trusted as it was only ever written last)."""
+    marker = Path(folder) / COMPLETE_MARKER
+    if not marker.is_file():
+        return False
+    try:
+        files = json.loads(marker.read_text()).get("files")
+    except (OSError, ValueError, AttributeError):
+        return False
+    if files is None:
+        return True
+    for rel, size in files.items():
+        path = Path(folder) / rel
+        try:
+            if path.stat().st_size != size:
+                return False
+        except OSError:
+            return False
+    return True
 
 
 def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = True) -> Path:
@@ -179,7 +202,8 @@ def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = Tr
     with FileLock(str(cache_root / f"{params.folder_name()}.lock")):
         if is_complete(final):
             return final
-        if final.exists():  # left by an interrupted run of an older scheme: never reuse it
+        if final.exists():  # incomplete or damaged (a file missing or cut): never reuse it
+            log.warning("synthetic world %s is incomplete or damaged; generating it again", final)
             shutil.rmtree(final)
         for stale in cache_root.glob(f".tmp-{params.folder_name()}-*"):
             shutil.rmtree(stale, ignore_errors=True)  # a killed generator's: we hold the lock
@@ -189,7 +213,7 @@ def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = Tr
             summary = write_world(params, tmp, progress=progress)
             marker_tmp = tmp / (COMPLETE_MARKER + ".tmp")
             marker_tmp.write_text(json.dumps({"key": params.key(), "sessions": [
-                s["date"] for s in summary["sessions"]]}))
+                s["date"] for s in summary["sessions"]], "files": _file_sizes(tmp)}))
             os.replace(marker_tmp, tmp / COMPLETE_MARKER)
             os.replace(tmp, final)
         except BaseException:

@@ -34,6 +34,7 @@ def run_job(cfg: DictConfig) -> float | None:
     How a failed or interrupted job ends is :mod:`vpcframe.cli.outcome`.
     """
     from vpcframe.pipeline import build_parts, run_experiment
+    from vpcframe.training import checkpoints
 
     signals.install()
     hydra_cfg = HydraConfig.get()
@@ -63,9 +64,12 @@ def run_job(cfg: DictConfig) -> float | None:
         raise
     status = "FAILED"
     try:
+        resume_from = checkpoints.register_job(resolved, cfg, run)
         run.log_params(redactor.mapping(flatten_config(resolved)))
         run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
         metrics = run_experiment(cfg, parts, job_dir, run)
+        if resume_from:
+            log.info("resumed the fit of MLflow run %s", resume_from)
         status = "FINISHED"
     except BaseException as caught:
         exc = outcome.as_interrupt(caught)

@@ -66,7 +66,11 @@ def as_interrupt(exc: BaseException) -> BaseException:
     SIGTERM reached ``fit`` without vpcframe's handler) as :class:`JobInterrupted`."""
     from pytorch_lightning.utilities.exceptions import SIGTERMException
 
-    return JobInterrupted(signal.SIGTERM) if isinstance(exc, SIGTERMException) else exc
+    from vpcframe.cli import signals
+
+    if isinstance(exc, SIGTERMException):
+        return JobInterrupted(signals.received() or signal.SIGTERM)
+    return exc
 
 
 def mlflow_status(exc: BaseException) -> str:

@@ -13,6 +13,11 @@ Contract:
 - A second signal while the job is already unwinding exits at once with the same status.
 - :func:`deferred` holds signals back for a short critical section (creating the MLflow run)
   and raises on leaving it if one arrived.
+- :func:`stop_softly` (used while Lightning fits, see
+  :mod:`vpcframe.training.checkpoints`): the first signal only asks the fit to stop at the
+  next batch boundary, so that a consistent checkpoint can be saved; Lightning then raises
+  its ``SIGTERMException``, which the app turns into :class:`JobInterrupted` for the signal
+  received (:func:`received`).
 - :class:`JobInterrupted` derives from ``BaseException`` so that ``except Exception`` (Hydra's
   job runner, plugin code) lets it through, like ``KeyboardInterrupt``.
 """
@@ -20,12 +25,13 @@ Contract:
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import sys
 import threading
 from types import FrameType
-from typing import Iterator
+from typing import Callable, Iterator
 
 #: The signals a job turns into :class:`JobInterrupted`.
 HANDLED = (signal.SIGTERM, signal.SIGINT)
@@ -52,6 +58,7 @@ class _State:
     raised: int | None = None  # the signal already turned into JobInterrupted
     defer_depth = 0
     pending: int | None = None
+    soft_stop: Callable[[], None] | None = None
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
@@ -64,6 +71,12 @@ def _handler(signum: int, frame: FrameType | None) -> None:
         _State.pending = signum
         return
     _State.raised = signum
+    if _State.soft_stop is not None:
+        # Logged (stdout and the job log), so stderr keeps its single final line.
+        logging.getLogger("vpcframe").warning(
+            "%s received: stopping at the end of this training batch", signal.Signals(signum).name)
+        _State.soft_stop()
+        return
     raise JobInterrupted(signum)
 
 
@@ -76,6 +89,7 @@ def install() -> bool:
     _State.installed = True
     _State.raised = None
     _State.pending = None
+    _State.soft_stop = None
     return True
 
 
@@ -93,6 +107,17 @@ def deferred() -> Iterator[None]:
         raise JobInterrupted(signum)
 
 
+def stop_softly(request_stop: Callable[[], None] | None) -> None:
+    """While ``request_stop`` is set, a first signal calls it instead of raising (see the
+    module docstring); ``None`` restores raising."""
+    _State.soft_stop = request_stop
+
+
+def received() -> int | None:
+    """The signal this job received, if any."""
+    return _State.raised
+
+
 def report_and_exit(exc: JobInterrupted, detail: str = "") -> None:
     """Print the one line and exit with ``exc.exit_code``."""
     line = f"vpcframe: {exc} {detail}".rstrip()
@@ -101,4 +126,5 @@ def report_and_exit(exc: JobInterrupted, detail: str = "") -> None:
     sys.exit(exc.exit_code)
 
 
-__all__ = ["HANDLED", "JobInterrupted", "deferred", "install", "report_and_exit"]
+__all__ = ["HANDLED", "JobInterrupted", "deferred", "install", "received", "report_and_exit",
+           "stop_softly"]

@@ -96,6 +96,12 @@ class TrainerConfig:
     #: whole run: extraction, training, inference. ``None`` keeps torch's default (one per
     #: core). On a shared or busy machine fewer threads are often faster (BENCHMARKS.md).
     num_threads: Optional[int] = None
+    #: Save a resume checkpoint every this many optimizer steps (``None``: only when ``fit``
+    #: is interrupted). See ``vpcframe/training/checkpoints.py``.
+    checkpoint_every_n_steps: Optional[int] = None
+    #: Start ``fit`` from a checkpoint: ``auto`` (the resume checkpoint of an interrupted run
+    #: of the same config, if any) or a ``.ckpt`` file. ``None``: from scratch.
+    ckpt_path: Optional[str] = None
 
 
 @dataclass
@@ -112,6 +118,8 @@ class RootConfig:
     """The whole composed config (``vpcframe --cfg job`` prints it)."""
 
     seed: int = 0
+    #: Continue an interrupted run of the same config (same as ``trainer.ckpt_path=auto``).
+    resume: bool = False
     paths: PathsConfig = field(default_factory=PathsConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     gt: GroundTruthConfig = field(default_factory=GroundTruthConfig)

@@ -13,6 +13,7 @@ from pytorch_lightning.callbacks import ModelCheckpoint
 
 from vpcframe.config.schema import DataConfig, ModelConfig, TrainerConfig
 from vpcframe.plugins.contracts import Extractor
+from vpcframe.training import checkpoints
 from vpcframe.training.data import PlaceDataModule
 from vpcframe.training.module import PlaceClassifier
 from vpcframe.validation import check_bool, check_int, check_optional_int, check_real
@@ -48,6 +49,10 @@ def validate_trainer_config(cfg: TrainerConfig) -> None:
     check_bool("trainer.deterministic", cfg.deterministic)
     check_bool("trainer.enable_progress_bar", cfg.enable_progress_bar)
     check_optional_int("trainer.num_threads", cfg.num_threads, 1)
+    check_optional_int("trainer.checkpoint_every_n_steps", cfg.checkpoint_every_n_steps, 1)
+    if cfg.ckpt_path is not None and cfg.ckpt_path != "auto" and not Path(cfg.ckpt_path).is_file():
+        raise ValueError(f"trainer.ckpt_path must be 'auto' or an existing checkpoint file, got "
+                         f"{cfg.ckpt_path!r} (no such file)")
 
 
 def apply_num_threads(cfg: TrainerConfig) -> None:
@@ -58,7 +63,7 @@ def apply_num_threads(cfg: TrainerConfig) -> None:
 
 
 def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
-                  has_val: bool) -> tuple[pl.Trainer, ModelCheckpoint]:
+                  has_val: bool, extra_callbacks: tuple = ()) -> tuple[pl.Trainer, ModelCheckpoint]:
     checkpoint = ModelCheckpoint(
         dirpath=str(job_dir / "checkpoints"),
         filename="best",
@@ -81,7 +86,7 @@ def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
         num_sanity_val_steps=0,
         limit_val_batches=1.0 if has_val else 0,
         logger=logger if logger is not None else False,
-        callbacks=[checkpoint],
+        callbacks=[checkpoint, *extra_callbacks],
         default_root_dir=str(job_dir),
         enable_model_summary=False,
     )
@@ -92,8 +97,11 @@ def fine_tune(model: PlaceClassifier, datamodule: PlaceDataModule, trainer_cfg: 
               job_dir: Path, logger: Any | None = None) -> FitResult:
     """Fit ``model``; afterwards it holds the best checkpoint's weights (by ``val/loss``)."""
     has_val = len(datamodule.val_set) > 0
-    trainer, checkpoint = build_trainer(trainer_cfg, job_dir, logger, has_val)
-    trainer.fit(model, datamodule=datamodule)
+    resume = checkpoints.fit_setup(trainer_cfg)  # interruption / every-N checkpoints, resume
+    trainer, checkpoint = build_trainer(trainer_cfg, job_dir, logger, has_val,
+                                        tuple(resume.callbacks))
+    resume.prepare(datamodule)
+    trainer.fit(model, datamodule=datamodule, ckpt_path=resume.ckpt_path)
     best = checkpoint.best_model_path or checkpoint.last_model_path
     path = Path(best) if best else None
     if path is not None and path.exists():

@@ -1,0 +1,292 @@
+"""Checkpoints that survive an interruption, and resuming a rerun of the same config.
+
+- ``trainer.checkpoint_every_n_steps=N`` saves ``<resume dir>/last.ckpt`` every N optimizer
+  steps; a SIGTERM / SIGINT during ``fit`` stops at the next batch boundary and saves it too
+  (then the job exits 143 / 130, see :mod:`vpcframe.cli.signals`).
+- ``trainer.ckpt_path=auto`` (or the top-level ``resume=true``) on a rerun of the same config
+  continues from that checkpoint; ``trainer.ckpt_path=<file>`` resumes from a given one. The
+  new MLflow run is tagged ``vpcframe.resumed_from_run`` with the interrupted run's id.
+- The resume folder is ``<paths.outputs>/resume/<key>/``, ``key`` a hash of the resolved
+  config without ``resume`` and ``trainer.ckpt_path`` (:func:`config_key`). It is emptied when
+  a fit completes, so a finished config starts afresh.
+
+Exactness (single process, CPU): the checkpoint holds, besides Lightning's model, optimizer,
+scheduler and loop state, the global torch / NumPy / Python random states and the training
+loader's position (:class:`ResumableLoader`: the shuffle generator's state at the start of the
+epoch and the number of batches done), so a resumed fit sees the same batches, the same
+augmentation and ends with the same weights as an uninterrupted one. With several processes
+(DDP) the loader is not wrapped: a resume is then approximate within the epoch.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import random
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+import pytorch_lightning as pl
+import torch
+
+from vpcframe.cli import signals
+
+log = logging.getLogger(__name__)
+
+CKPT_NAME = "last.ckpt"
+STATE_NAME = "state.json"
+RESUMED_FROM_TAG = "vpcframe.resumed_from_run"
+#: Config keys that do not change what is trained (left out of the resume key).
+_NOT_IN_KEY = (("resume",), ("trainer", "ckpt_path"))
+
+
+def config_key(resolved: Mapping[str, Any]) -> str:
+    """32 hex digits identifying the training of ``resolved`` (the job's resolved config)."""
+    clean = json.loads(json.dumps(resolved, default=str))
+    for path in _NOT_IN_KEY:
+        node = clean
+        for part in path[:-1]:
+            node = node.get(part, {}) if isinstance(node, dict) else {}
+        if isinstance(node, dict):
+            node.pop(path[-1], None)
+    text = json.dumps(clean, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+@dataclass
+class JobCheckpoints:
+    """What the running job told this module (set by the app, read by ``fine_tune``)."""
+
+    folder: Path
+    resume: bool
+    run_id: str | None = None
+    explicit: str | None = None
+    resumed_from: str | None = field(default=None, init=False)
+
+    @property
+    def path(self) -> Path:
+        return self.folder / CKPT_NAME
+
+    def resume_path(self) -> str | None:
+        """The checkpoint ``fit`` should start from (``None``: from scratch)."""
+        if self.explicit:
+            if not Path(self.explicit).is_file():
+                raise ValueError(f"trainer.ckpt_path must be 'auto' or an existing checkpoint "
+                                 f"file, got {self.explicit!r} (no such file)")
+            return self.explicit
+        if self.resume and self.path.is_file():
+            return str(self.path)
+        return None
+
+    def previous_run(self) -> str | None:
+        try:
+            return json.loads((self.folder / STATE_NAME).read_text()).get("run_id")
+        except (OSError, ValueError):
+            return None
+
+
+_JOB: JobCheckpoints | None = None
+
+
+def configure_job(resolved: Mapping[str, Any], outputs: Path, ckpt_path: str | None,
+                  resume: bool, run_id: str | None) -> JobCheckpoints:
+    """Register this job's resume folder and policy (``ckpt_path``: ``None``, ``"auto"`` or a
+    file). Returns it; :func:`current_job` gives it to ``fine_tune``."""
+    global _JOB
+    auto = resume or (ckpt_path or "").strip().lower() == "auto"
+    explicit = None if (ckpt_path is None or auto) else str(ckpt_path)
+    _JOB = JobCheckpoints(Path(outputs) / "resume" / config_key(resolved), auto, run_id, explicit)
+    return _JOB
+
+
+def register_job(resolved: Mapping[str, Any], cfg: Any, run: Any) -> str | None:
+    """The app's hook: register the job (see :func:`configure_job`) and tag its MLflow ``run``
+    with the run it resumes, if any. Returns that run's id."""
+    job = configure_job(resolved, Path(str(cfg.paths.outputs)).expanduser().resolve(),
+                        cfg.trainer.get("ckpt_path"), bool(cfg.get("resume", False)), run.run_id)
+    previous = job.previous_run() if job.resume_path() else None
+    if previous:
+        run.set_tags({RESUMED_FROM_TAG: previous})
+    return previous
+
+
+def current_job() -> JobCheckpoints | None:
+    return _JOB
+
+
+class ResumableLoader:
+    """A training DataLoader that can restart in the middle of an epoch.
+
+    ``state_dict()`` is the shuffle generator's state captured just before the epoch's
+    iterator was made, and :attr:`batches_done` (kept up to date by
+    :class:`InterruptionCheckpoint`). After ``load_state_dict`` the next iteration restores
+    that generator state (same permutation) and skips the batches already done. Lightning
+    stores and restores the state of such "stateful" loaders with the checkpoint.
+    """
+
+    def __init__(self, loader: torch.utils.data.DataLoader) -> None:
+        self.loader = loader
+        self.batches_done = 0
+        self._epoch_state: torch.Tensor | None = None
+        self._pending: dict[str, Any] | None = None
+
+    def __len__(self) -> int:
+        return len(self.loader)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.loader, name)
+
+    def __iter__(self) -> Iterator[Any]:
+        generator = self.loader.generator
+        skip = 0
+        if self._pending is not None:
+            state, skip = self._pending.get("generator_state"), int(self._pending.get("batches_done", 0))
+            self._pending = None
+            if generator is not None and state is not None:
+                generator.set_state(torch.as_tensor(state, dtype=torch.uint8))
+        self._epoch_state = generator.get_state().clone() if generator is not None else None
+        self.batches_done = skip
+        iterator = iter(self.loader)
+        for _ in range(skip):
+            next(iterator)
+        yield from iterator
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"generator_state": self._epoch_state, "batches_done": self.batches_done}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if self._preloaded:  # already applied from the checkpoint file (see preload)
+            self._preloaded = False
+            return
+        self._pending = dict(state)
+
+    _preloaded = False
+
+    def preload(self, ckpt_path: str) -> None:
+        """Take the loader state from the checkpoint file before ``fit`` starts. Lightning
+        iterates the training loader once before it restores the loops (to count the steps
+        for the LR schedule), so a state restored by Lightning would come too late for the
+        resumed epoch."""
+        ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        states = (ckpt.get("loops", {}).get("fit_loop", {}).get("state_dict", {})
+                  .get("combined_loader") or [])
+        if states:
+            self._pending, self._preloaded = dict(states[0]), True
+
+
+def _rng_state() -> dict[str, Any]:
+    """Global random states as tensors and plain Python values (``torch.load`` with
+    ``weights_only=True`` must still read the checkpoint)."""
+    name, keys, pos, has_gauss, cached = np.random.get_state()
+    return {"torch": torch.get_rng_state(),
+            "numpy": [name, torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss),
+                      float(cached)],
+            "python": random.getstate()}
+
+
+def _set_rng_state(state: Mapping[str, Any]) -> None:
+    torch.set_rng_state(torch.as_tensor(state["torch"], dtype=torch.uint8))
+    name, keys, pos, has_gauss, cached = state["numpy"]
+    np.random.set_state((name, np.asarray(keys, dtype=np.int64).astype(np.uint32), pos, has_gauss,
+                         cached))
+    version, internal, gauss = state["python"]
+    random.setstate((version, tuple(internal), gauss))
+
+
+class InterruptionCheckpoint(pl.Callback):
+    """Saves the resume checkpoint every N steps and when ``fit`` is interrupted; while ``fit``
+    runs, a signal stops it at the next batch boundary (a consistent state to save)."""
+
+    def __init__(self, job: JobCheckpoints, every_n_steps: int | None,
+                 loader: ResumableLoader | None) -> None:
+        self.job, self.every = job, every_n_steps
+        self.loader = loader
+        self._rng_at_boundary: dict[str, Any] | None = None
+
+    # What Lightning stores in the checkpoint for this callback.
+    def state_dict(self) -> dict[str, Any]:
+        return {"rng": self._rng_at_boundary or _rng_state()}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        if "rng" in state_dict:
+            _set_rng_state(state_dict["rng"])
+
+    def on_train_start(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
+        connector = trainer._signal_connector
+        signals.stop_softly(lambda: setattr(connector, "received_sigterm", True))
+
+    def on_train_batch_end(self, trainer: pl.Trainer, pl_module, outputs, batch, batch_idx) -> None:
+        if self.loader is not None:
+            self.loader.batches_done = batch_idx + 1
+        self._rng_at_boundary = _rng_state()
+        if self.every and trainer.global_step > 0 and trainer.global_step % self.every == 0:
+            self.save(trainer, "every_n_steps")
+
+    def on_train_end(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
+        signals.stop_softly(None)
+        shutil.rmtree(self.job.folder, ignore_errors=True)  # finished: nothing to resume
+
+    def on_exception(self, trainer: pl.Trainer, pl_module, exception: BaseException) -> None:
+        signals.stop_softly(None)
+        if trainer.global_step > 0:
+            self.save(trainer, f"interrupted ({type(exception).__name__})")
+
+    def save(self, trainer: pl.Trainer, why: str) -> None:
+        self.job.folder.mkdir(parents=True, exist_ok=True)
+        tmp = self.job.folder / f".{CKPT_NAME}.{os.getpid()}.tmp"
+        trainer.save_checkpoint(str(tmp))
+        os.replace(tmp, self.job.path)
+        state = {"run_id": self.job.run_id, "global_step": int(trainer.global_step),
+                 "epoch": int(trainer.current_epoch)}
+        (self.job.folder / STATE_NAME).write_text(json.dumps(state))
+        log.info("checkpoint at step %d (%s): %s", trainer.global_step, why, self.job.path)
+
+
+@dataclass
+class FitSetup:
+    """What ``fine_tune`` adds to its trainer: callbacks, a wrapped loader, a start checkpoint."""
+
+    callbacks: list[pl.Callback]
+    ckpt_path: str | None
+    loader_wrapper: Any = None
+
+    def prepare(self, datamodule: pl.LightningDataModule) -> None:
+        """Make ``datamodule``'s training loader resumable (single process only)."""
+        if self.loader_wrapper is None:
+            return
+        original = datamodule.train_dataloader
+        holder = self.loader_wrapper
+
+        def train_dataloader() -> ResumableLoader:
+            holder.loader = original()
+            return holder
+
+        datamodule.train_dataloader = train_dataloader  # type: ignore[method-assign]
+
+
+def fit_setup(trainer_cfg: Any) -> FitSetup:
+    """Callbacks and start checkpoint for this job's fit (nothing when no job registered)."""
+    job = current_job()
+    if job is None:
+        return FitSetup([], None)
+    single = str(trainer_cfg.devices) in ("1", "auto") and "ddp" not in str(trainer_cfg.strategy)
+    loader = ResumableLoader(torch.utils.data.DataLoader([])) if single else None
+    every = getattr(trainer_cfg, "checkpoint_every_n_steps", None)
+    callback = InterruptionCheckpoint(job, every, loader)
+    start = job.resume_path()
+    if start and loader is not None:
+        loader.preload(start)
+    if start:
+        job.resumed_from = job.previous_run()
+        log.info("resuming fit from %s (MLflow run %s)", start, job.resumed_from)
+    return FitSetup([callback], start, loader)
+
+
+__all__ = ["CKPT_NAME", "RESUMED_FROM_TAG", "FitSetup", "InterruptionCheckpoint", "JobCheckpoints",
+           "ResumableLoader", "config_key", "configure_job", "current_job", "fit_setup",
+           "register_job"]

@@ -43,6 +43,7 @@ def run_job(cfg: DictConfig) -> float | None:
     install_redaction(redactor)
     if hydra_cfg.output_subdir is not None:
         redactor.rewrite_tree(job_dir / str(hydra_cfg.output_subdir))
+    redactor.rewrite_file(job_dir.parent / "multirun.yaml")  # a sweep's copy of the overrides
     resolved = OmegaConf.to_container(cfg, resolve=True)
     try:
         parts = build_parts(cfg)  # every parameter checked before the run exists

@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import logging
 import os
+import sys
 from typing import Any
 
 from hydra.experimental.callback import Callback
@@ -13,6 +14,7 @@ from omegaconf import DictConfig
 
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
+from vpcframe.tracking.redact import secrets_of_command_line
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +32,8 @@ class MlflowSweepCallback(Callback):
         self._run_id: str | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        overrides = " ".join(config.hydra.overrides.task)
+        redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
+        overrides = redactor(" ".join(config.hydra.overrides.task))  # no URI credentials
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
             experiment=str(config.tracking.experiment),

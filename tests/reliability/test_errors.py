@@ -64,7 +64,7 @@ def test_plugin_that_raises_ends_run_failed_with_traceback(tmp_path):
     job = run([*TINY, "strategy=boom"], outputs, tmp_path / "cache", env=env, timeout=300)
     assert job.proc.returncode == 1, job.stderr[-3000:]
     # A crash keeps its traceback on the terminal (it is a bug to report, not a bad input).
-    assert "Traceback" in job.stderr or "boom: the plugin failed on purpose" in job.stderr
+    assert "Traceback" in job.stderr and "boom: the plugin failed on purpose" in job.stderr
     uri = f"sqlite:///{outputs}/mlflow.db"
     found = only_run(uri)
     assert found.info.status == "FAILED" and found.info.end_time is not None

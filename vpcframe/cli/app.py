@@ -9,14 +9,15 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
-import traceback
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from vpcframe.cli import outcome, signals
 from vpcframe.config.check import check_argv
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
@@ -25,6 +26,7 @@ from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics, conf
 from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.params import flatten_config, job_run_name
+from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
 
 log = logging.getLogger("vpcframe")
 
@@ -35,42 +37,61 @@ def run_job(cfg: DictConfig) -> float | None:
     Returns the value of ``tracking.objective`` (default ``test/sr_top5``; always to maximise)
     for Hydra sweepers. With ``tracking.skip_completed`` a job whose config already has a
     FINISHED run returns that run's objective without running (``vpcframe.tracking.completed``).
+    How a failed or interrupted job ends is :mod:`vpcframe.cli.outcome`.
     """
     from vpcframe.pipeline import build_parts, run_experiment
+    from vpcframe.training import checkpoints
 
+    signals.install()
     hydra_cfg = HydraConfig.get()
     job_dir = Path(hydra_cfg.runtime.output_dir)
+    redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(cfg.tracking.uri))
+    install_redaction(redactor)
+    if hydra_cfg.output_subdir is not None:
+        redactor.rewrite_tree(job_dir / str(hydra_cfg.output_subdir))
+    redactor.rewrite_file(job_dir.parent / "multirun.yaml")  # a sweep's copy of the overrides
     resolved = OmegaConf.to_container(cfg, resolve=True)
-    objective = parse_objective(cfg.tracking.objective)
-    parts = build_parts(cfg)  # every parameter checked before the run exists
-    digest = config_hash(resolved)
-    if cfg.tracking.skip_completed:
-        done = completed_metrics(str(cfg.tracking.uri), str(cfg.tracking.experiment), digest)
-        if done is not None:
-            return objective.value(done)
-
-    overrides = " ".join(hydra_cfg.overrides.task)
-    (job_dir / names.CONFIG_ARTIFACT).write_text(OmegaConf.to_yaml(resolved))
-    run = start_job_run(
-        tracking_uri=str(cfg.tracking.uri),
-        experiment=str(cfg.tracking.experiment),
-        run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
-        tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
-              CONFIG_HASH_TAG: digest},
-        parent_run_id=parent_run_id_from_env(),
-        artifact_location=cfg.tracking.artifact_location,
-    )
+    try:
+        objective = parse_objective(cfg.tracking.objective)
+        parts = build_parts(cfg)  # every parameter checked before the run exists
+        digest = config_hash(resolved)
+        if cfg.tracking.skip_completed:
+            done = completed_metrics(str(cfg.tracking.uri), str(cfg.tracking.experiment), digest)
+            if done is not None:
+                return objective.value(done)
+        overrides = redactor(" ".join(hydra_cfg.overrides.task))
+        (job_dir / names.CONFIG_ARTIFACT).write_text(redactor(OmegaConf.to_yaml(resolved)))
+        with signals.deferred():
+            run = start_job_run(
+                tracking_uri=str(cfg.tracking.uri),
+                experiment=str(cfg.tracking.experiment),
+                run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
+                tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
+                      CONFIG_HASH_TAG: digest},
+                parent_run_id=parent_run_id_from_env(),
+                artifact_location=cfg.tracking.artifact_location,
+            )
+    except Exception as exc:
+        outcome.mark_job_dir(job_dir, exc, redactor)
+        if outcome.is_user_error(exc):
+            raise outcome.as_user_error(exc, redactor) from exc
+        raise
     status = "FAILED"
     try:
-        run.log_params(flatten_config(resolved))
+        resume_from = checkpoints.register_job(resolved, cfg, run)
+        run.log_params(redactor.mapping(flatten_config(resolved)))
         run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
         metrics = run_experiment(cfg, parts, job_dir, run)
+        if resume_from:
+            log.info("resumed the fit of MLflow run %s", resume_from)
         status = "FINISHED"
-    except KeyboardInterrupt:
-        status = "KILLED"
-        raise
-    except BaseException:
-        run.log_text(traceback.format_exc(), "error.txt")
+    except BaseException as caught:
+        exc = outcome.as_interrupt(caught)
+        status = outcome.record_failure(exc, run, job_dir, redactor)
+        if isinstance(exc, Exception) and outcome.is_user_error(exc):
+            raise outcome.as_user_error(exc, redactor) from exc
+        if exc is not caught:
+            raise exc from caught
         raise
     finally:
         run.end(status)
@@ -83,12 +104,17 @@ def _hydra_entry(cfg: DictConfig) -> float | None:
 
 
 def main() -> None:
-    """Console-script entry: register plugin configs, then hand over to Hydra
-    (``vpcframe new-plugin ...`` goes to :mod:`vpcframe.cli.new_plugin` instead)."""
+    """Console-script entry: register plugin configs, check the plugin keys of the command
+    line, then hand over to Hydra (``vpcframe new-plugin ...`` goes to
+    :mod:`vpcframe.cli.new_plugin` instead).
+
+    A job stopped by SIGTERM / SIGINT exits 143 / 130 with one line on stderr.
+    """
     if sys.argv[1:2] == ["new-plugin"]:
         from vpcframe.cli.new_plugin import main as new_plugin_main
 
         sys.exit(new_plugin_main(sys.argv[2:]))
+    install_redaction(secrets_of_command_line(sys.argv[1:], os.environ))
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)
@@ -97,7 +123,10 @@ def main() -> None:
     except (PluginError, ValueError) as exc:
         print(f"vpcframe: error: {exc}", file=sys.stderr)
         sys.exit(1)
-    _hydra_entry()
+    try:
+        _hydra_entry()
+    except signals.JobInterrupted as exc:
+        signals.report_and_exit(exc, "(MLflow run ended KILLED, job folder marked INTERRUPTED)")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import logging
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ from omegaconf import DictConfig
 
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
+from vpcframe.tracking.redact import secrets_of_command_line
 
 log = logging.getLogger(__name__)
 
@@ -52,7 +54,8 @@ class MlflowSweepCallback(Callback):
     def _start(self, config: DictConfig) -> None:
         if config.tracking.get("report_at_end"):
             _report_options(config, "check")  # a bad group-by key fails before any job runs
-        overrides = " ".join(config.hydra.overrides.task)
+        redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
+        overrides = redactor(" ".join(config.hydra.overrides.task))  # no URI credentials
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
             experiment=str(config.tracking.experiment),

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 import yaml
-from conftest import TINY, check, run_vpcframe
 from mlflow_checks import assert_all_finished, only_sweep, sweep_dirs
+from scale_helpers import TINY, check, run_vpcframe
 
 pytestmark = pytest.mark.slow
 

@@ -10,8 +10,9 @@ from hydra import compose, initialize_config_module
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
+from vpcframe.config.digest import config_hash
 from vpcframe.config.store import register_configs
-from vpcframe.tracking.completed import CONFIG_HASH_TAG, config_hash, find_completed_run
+from vpcframe.tracking.completed import CONFIG_HASH_TAG, find_completed_run
 from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.store import lock_path, prepare_store, sqlite_path
 
@@ -82,7 +83,7 @@ def test_objective_parsing_and_value(caplog):
 
 
 def test_bad_objective_fails_before_any_run(tmp_path):
-    from conftest import TINY, run_vpcframe
+    from scale_helpers import TINY, run_vpcframe
 
     proc = run_vpcframe([*TINY, "tracking.objective=sr top5"], tmp_path / "outputs",
                         tmp_path / "cache", timeout=300)
@@ -158,7 +159,7 @@ def test_processes_starting_runs_at_once_on_a_fresh_sqlite_store(tmp_path):
 
 def test_a_sweep_that_cannot_start_stops_before_any_job(tmp_path):
     """Hydra only warns when a callback raises; the sweep callback stops the sweep instead."""
-    from conftest import TINY, run_vpcframe
+    from scale_helpers import TINY, run_vpcframe
 
     outputs = tmp_path / "outputs"
     proc = run_vpcframe(["-m", *TINY, "strategy=time,location", "tracking.report_at_end=true",

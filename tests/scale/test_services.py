@@ -11,8 +11,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import TINY, check, run_vpcframe
 from mlflow_checks import assert_all_finished, only_sweep, sweep_dirs
+from scale_helpers import TINY, check, run_vpcframe
 
 from vpcframe.tracking import names
 

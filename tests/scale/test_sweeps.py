@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import TINY, check, run_vpcframe
 from mlflow_checks import assert_all_finished, job_logs, only_sweep, overlapping, sweep_dirs, sweeps
+from scale_helpers import TINY, check, run_vpcframe
 
 pytestmark = pytest.mark.slow
 

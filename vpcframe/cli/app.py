@@ -19,10 +19,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from vpcframe.cli import outcome, signals
 from vpcframe.config.check import check_argv
+from vpcframe.config.digest import config_hash
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking import names
-from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics, config_hash
+from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
 from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.params import flatten_config, job_run_name

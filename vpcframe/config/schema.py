@@ -48,8 +48,9 @@ class TrackingConfig:
 
 @dataclass
 class GroundTruthConfig:
-    """Ground truth of a test image (docs/METHOD.md, section 3): heading within ``max_heading_deg`` degrees, then
-    the nearest training image, valid if within ``max_distance_m`` metres."""
+    """Ground truth of a test image (docs/METHOD.md, section 3): heading within
+    ``max_heading_deg`` degrees, then the nearest training image, valid if within
+    ``max_distance_m`` metres."""
 
     max_heading_deg: float = 20.0
     max_distance_m: float = 18.0

@@ -1,18 +1,15 @@
 """Finding a job that already ran (``tracking.skip_completed``).
 
 Every job's run is tagged ``vpcframe.config_hash``: a hash of its resolved config without the
-sections that do not change results (:data:`EXCLUDED_KEYS`: where outputs, caches and the
-tracking store live, the progress bar). With ``tracking.skip_completed=true`` a job whose hash
-already has a FINISHED run in the experiment is not run again: its metrics are read from that
-run and returned to the sweeper, so an interrupted sweep resumes by running the same command.
+keys that change no result (:func:`vpcframe.config.digest.config_hash`). With
+``tracking.skip_completed=true`` a job whose hash already has a FINISHED run in the experiment
+is not run again: its metrics are read from that run and returned to the sweeper, so an
+interrupted sweep resumes by running the same command.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
-from typing import Any, Mapping
 
 from mlflow.entities import Run
 from mlflow.tracking import MlflowClient
@@ -21,34 +18,8 @@ from vpcframe.tracking.store import sqlite_path
 
 log = logging.getLogger(__name__)
 
-#: Run tag holding :func:`config_hash` of the job's resolved config.
+#: Run tag holding :func:`vpcframe.config.digest.config_hash` of the job's resolved config.
 CONFIG_HASH_TAG = "vpcframe.config_hash"
-
-#: Dotted keys left out of the hash: they say where things go, not what is computed.
-EXCLUDED_KEYS = ("paths", "tracking", "trainer.enable_progress_bar")
-
-
-def _without(config: Mapping[str, Any], dotted: str) -> dict[str, Any]:
-    head, _, rest = dotted.partition(".")
-    out = dict(config)
-    if head not in out:
-        return out
-    if not rest:
-        del out[head]
-    elif isinstance(out[head], Mapping):
-        out[head] = _without(out[head], rest)
-    return out
-
-
-def config_hash(resolved: Mapping[str, Any]) -> str:
-    """The first 24 hex digits of the SHA-256 of ``resolved`` (a plain, resolved config) as
-    canonical JSON, without :data:`EXCLUDED_KEYS`. Equal configs give equal hashes whatever
-    their key order."""
-    trimmed: dict[str, Any] = dict(resolved)
-    for dotted in EXCLUDED_KEYS:
-        trimmed = _without(trimmed, dotted)
-    text = json.dumps(trimmed, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 def find_completed_run(client: MlflowClient, experiment_id: str, digest: str) -> Run | None:

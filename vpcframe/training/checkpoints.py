@@ -7,8 +7,8 @@
   continues from that checkpoint; ``trainer.ckpt_path=<file>`` resumes from a given one. The
   new MLflow run is tagged ``vpcframe.resumed_from_run`` with the interrupted run's id.
 - The resume folder is ``<paths.outputs>/resume/<key>/``, ``key`` a hash of the resolved
-  config without ``resume`` and ``trainer.ckpt_path`` (:func:`config_key`). It is emptied when
-  a fit completes, so a finished config starts afresh.
+  config without the keys that change no result (:func:`vpcframe.config.digest.config_hash`).
+  It is emptied when a fit completes, so a finished config starts afresh.
 
 Exactness (single process, CPU): the checkpoint holds, besides Lightning's model, optimizer,
 scheduler and loop state, the global torch / NumPy / Python random states and the training
@@ -20,7 +20,6 @@ augmentation and ends with the same weights as an uninterrupted one. With severa
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
@@ -35,29 +34,13 @@ import pytorch_lightning as pl
 import torch
 
 from vpcframe.cli import signals
+from vpcframe.config.digest import config_hash
 
 log = logging.getLogger(__name__)
 
 CKPT_NAME = "last.ckpt"
 STATE_NAME = "state.json"
 RESUMED_FROM_TAG = "vpcframe.resumed_from_run"
-#: Config keys that do not change what is trained (left out of the resume key).
-_NOT_IN_KEY = (("resume",), ("trainer", "ckpt_path"))
-
-
-def config_key(resolved: Mapping[str, Any]) -> str:
-    """32 hex digits identifying the training of ``resolved`` (the job's resolved config)."""
-    clean = json.loads(json.dumps(resolved, default=str))
-    for path in _NOT_IN_KEY:
-        node = clean
-        for part in path[:-1]:
-            node = node.get(part, {}) if isinstance(node, dict) else {}
-        if isinstance(node, dict):
-            node.pop(path[-1], None)
-    text = json.dumps(clean, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:32]
-
-
 @dataclass
 class JobCheckpoints:
     """What the running job told this module (set by the app, read by ``fine_tune``)."""
@@ -100,7 +83,7 @@ def configure_job(resolved: Mapping[str, Any], outputs: Path, ckpt_path: str | N
     global _JOB
     auto = resume or (ckpt_path or "").strip().lower() == "auto"
     explicit = None if (ckpt_path is None or auto) else str(ckpt_path)
-    _JOB = JobCheckpoints(Path(outputs) / "resume" / config_key(resolved), auto, run_id, explicit)
+    _JOB = JobCheckpoints(Path(outputs) / "resume" / config_hash(resolved), auto, run_id, explicit)
     return _JOB
 
 
@@ -288,5 +271,5 @@ def fit_setup(trainer_cfg: Any) -> FitSetup:
 
 
 __all__ = ["CKPT_NAME", "RESUMED_FROM_TAG", "FitSetup", "InterruptionCheckpoint", "JobCheckpoints",
-           "ResumableLoader", "config_key", "configure_job", "current_job", "fit_setup",
+           "ResumableLoader", "configure_job", "current_job", "fit_setup",
            "register_job"]

@@ -14,20 +14,23 @@ from typing import Any
 import pytorch_lightning as pl
 from omegaconf import DictConfig, OmegaConf
 
-from vpcframe.config.schema import DataConfig, GroundTruthConfig, ModelConfig, TrainerConfig
-from vpcframe.plugins.contracts import Dataset, EvalContext, Extractor, Metric, Strategy
+from vpcframe.config.schema import (
+    DataConfig,
+    DiscoveryConfig,
+    GroundTruthConfig,
+    ModelConfig,
+    TrainerConfig,
+)
+from vpcframe.discovery import RoundInputs, run_rounds, validate_discovery_config
+from vpcframe.discovery.tracking import RoundTracker, partition_metrics
+from vpcframe.plugins.contracts import Dataset, Extractor, Metric, Strategy
 from vpcframe.plugins.registry import PluginRegistry, get_registry
-from vpcframe.stages.evaluate import predict_test_logits, score
 from vpcframe.stages.features import appearance_features
 from vpcframe.stages.finetune import (
     apply_num_threads,
-    build_classifier,
-    fine_tune,
-    make_datamodule,
     validate_trainer_config,
 )
-from vpcframe.stages.labelling import label_test_images, match_test_images, validate_gt_config
-from vpcframe.stages.partition import partition_training, write_partition_csv
+from vpcframe.stages.labelling import match_test_images, validate_gt_config
 from vpcframe.stages.sessions import load_sessions
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import JobRun
@@ -49,10 +52,12 @@ class ExperimentParts:
     data: DataConfig
     model: ModelConfig
     trainer: TrainerConfig
+    discovery: DiscoveryConfig
 
 
 def _section(cfg: DictConfig, key: str, cls: type) -> Any:
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), cfg[key]))
+    node = cfg.get(key)
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), node or {}))
 
 
 def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> ExperimentParts:
@@ -70,7 +75,9 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
         data=_section(cfg, "data", DataConfig),
         model=_section(cfg, "model", ModelConfig),
         trainer=_section(cfg, "trainer", TrainerConfig),
+        discovery=_section(cfg, "discovery", DiscoveryConfig),
     )
+    validate_discovery_config(parts.discovery, parts.strategy)
     validate_gt_config(parts.gt)
     validate_data_config(parts.data)
     validate_model_config(parts.model)
@@ -100,6 +107,15 @@ def format_metrics(metrics: dict[str, float]) -> str:
     return "\n".join(["results:", *lines])
 
 
+def _logger(run: JobRun | None):
+    """The Lightning logger writing ``train/``/``val/`` curves into the job's run."""
+    if run is None:
+        return None
+    from vpcframe.training.logger import SharedRunMLFlowLogger
+
+    return SharedRunMLFlowLogger(run.tracking_uri, run.run_id)
+
+
 def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
                    run: JobRun | None = None) -> dict[str, float]:
     """Run one experiment; return every logged metric (``test/...`` and ``partition/...``)."""
@@ -126,51 +142,20 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
         log.info("strategy %r needs no appearance features: none computed",
                  parts.strategy.config.name)
 
-    clock.start("partition")
-    partition = partition_training(parts.strategy, train.poses, features, seed)
-    partition_metrics = {f"{names.PARTITION_PREFIX}{k}": float(v) for k, v in partition.stats.items()}
-    log.info("partition: %d classes, sizes min/median/max %g/%g/%g", partition.n_classes,
-             partition.stats["size_min"], partition.stats["size_median"], partition.stats["size_max"])
-    partition_csv = write_partition_csv(train, partition.labels, job_dir / names.PARTITION_ARTIFACT)
-    artifacts: list[tuple[Path, str | None]] = [(partition_csv, None)]
-    if cfg.plots.enabled:
-        from vpcframe.plots.partition_map import plot_partition_map
-
-        title = parts.strategy.config.name
-        map_png = plot_partition_map(train.poses, partition.labels,
-                                     job_dir / names.PARTITION_MAP_ARTIFACT, title=title)
-        artifacts.append((map_png, "plots"))
+    clock.start("partition")  # ... "ground truth", "fine-tune", "evaluate": once per round
     if run is not None:
-        run.log_metrics({**partition_metrics, **info})
-        for path, artifact_path in artifacts:
-            run.log_artifact(path, artifact_path)
-
-    clock.start("ground truth")
-    match = match_test_images(train.poses, test.poses, parts.gt)
-    truth = label_test_images(match, partition.labels)
-    log.info("ground truth: %d valid, %d invalid test images", truth.n_valid, truth.n_invalid)
-    if truth.n_valid == 0:
-        raise RuntimeError("no test image has a valid ground truth (gt.max_distance_m="
-                           f"{parts.gt.max_distance_m}, gt.max_heading_deg={parts.gt.max_heading_deg})")
-
-    clock.start("fine-tune")
-    datamodule = make_datamodule(train.images, partition.labels, test.images, truth.labels,
-                                 parts.data, seed)
-    model = build_classifier(parts.extractor, partition.n_classes, parts.model, parts.data.augment)
-    logger = None
-    if run is not None:
-        from vpcframe.training.logger import SharedRunMLFlowLogger
-
-        logger = SharedRunMLFlowLogger(run.tracking_uri, run.run_id)
-    fit = fine_tune(model, datamodule, parts.trainer, job_dir, logger)
-
-    clock.start("evaluate")
-    logits = predict_test_logits(fit.model, datamodule, parts.trainer)
-    ctx = EvalContext(logits=logits, gt_labels=truth.labels, class_sizes=partition.class_sizes,
-                      train_xy=train.poses.xy, train_labels=partition.labels,
-                      test_xy=test.poses.xy)
-    test_metrics = score(parts.metrics, ctx)
-    all_metrics = {**test_metrics, **partition_metrics}
+        run.log_metrics(info)
+    inputs = RoundInputs(
+        strategy=parts.strategy, extractor=parts.extractor, metrics=parts.metrics, train=train,
+        test=test, match=match_test_images(train.poses, test.poses, parts.gt), data=parts.data,
+        model=parts.model, trainer=parts.trainer, discovery=parts.discovery, seed=seed,
+        cache_dir=cache_dir, job_dir=job_dir)
+    tracker = RoundTracker(parts.discovery.rounds, train, job_dir, run, bool(cfg.plots.enabled),
+                           title=parts.strategy.config.name)
+    results = run_rounds(inputs, features, tracker, make_logger=lambda index: _logger(run))
+    final = results[-1]
+    ctx, test_metrics = final.ctx, final.metrics
+    all_metrics = {**test_metrics, **partition_metrics(final.partition)}
     print(format_metrics(all_metrics), flush=True)
 
     clock.start("plots and artifacts")
@@ -180,6 +165,7 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
     per_class_csv = job_dir / names.PER_CLASS_ARTIFACT
     per_class_table(ctx).to_csv(per_class_csv, index=False)
     artifacts = [(job_dir / "metrics.json", None), (per_class_csv, None)]
+    tracker.finish()
     if cfg.plots.enabled:
         from vpcframe.plots.evaluation import write_evaluation_plots
 
@@ -187,7 +173,6 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
                                           gallery_classes=cfg.plots.gallery_classes):
             artifacts.append((Path(png), "plots"))
     if run is not None:
-        run.log_metrics(test_metrics)
         for path, artifact_path in artifacts:
             run.log_artifact(path, artifact_path)
     log.info("done in %.0fs; outputs in %s", time.perf_counter() - clock.t0, job_dir)

@@ -108,6 +108,19 @@ class PlotsConfig:
 
 
 @dataclass
+class DiscoveryConfig:
+    """Iterative place discovery (docs/discovery.md): ``rounds`` rounds of partition →
+    fine-tune → evaluate; round r >= 2 partitions with the descriptors of round r-1's
+    fine-tuned backbone. ``rounds=1`` is the single-round experiment."""
+
+    #: Number of rounds (integer >= 1). Above 1 the strategy must use features.
+    rounds: int = 1
+    #: Round r >= 2 fine-tunes starting from round r-1's backbone (``true``) or from the
+    #: extractor's pretrained weights (``false``); the head is always new.
+    warm_start: bool = False
+
+
+@dataclass
 class RootConfig:
     """The whole composed config (``vpcframe --cfg job`` prints it)."""
 
@@ -119,6 +132,7 @@ class RootConfig:
     model: ModelConfig = field(default_factory=ModelConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     plots: PlotsConfig = field(default_factory=PlotsConfig)
+    discovery: DiscoveryConfig = field(default_factory=DiscoveryConfig)
     # Plugin sections: their schema is the plugin's own dataclass, chosen by the config group.
     dataset: Any = None
     strategy: Any = None

@@ -24,6 +24,7 @@ from vpcframe.stages.evaluate import predict_test_logits, score
 from vpcframe.stages.finetune import FitResult, build_classifier, fine_tune, make_datamodule
 from vpcframe.stages.labelling import TestGroundTruth, label_test_images
 from vpcframe.stages.partition import Partition, partition_training
+from vpcframe.training.module import PlaceClassifier
 from vpcframe.types import Session
 
 log = logging.getLogger(__name__)
@@ -80,6 +81,17 @@ def round_dir(inputs: RoundInputs, index: int) -> Path:
     return inputs.job_dir / "rounds" / str(index)
 
 
+def initial_classifier(inputs: RoundInputs, n_classes: int,
+                       warm_start: Path | None = None) -> PlaceClassifier:
+    """A new ``n_classes``-way classifier on the extractor's pretrained backbone, or on the
+    backbone saved in checkpoint ``warm_start`` (``discovery.warm_start``); the head is new."""
+    model = build_classifier(inputs.extractor, n_classes, inputs.model, inputs.data.augment)
+    if warm_start is not None:
+        model.backbone.load_state_dict(backbone_state(_require(warm_start, 0)))
+        log.info("warm start from the backbone of %s", warm_start)
+    return model
+
+
 def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHooks,
                make_logger: Callable[[int], Any] = lambda index: None) -> list[RoundResult]:
     """Run ``inputs.discovery.rounds`` rounds; return them in order (the last is the result).
@@ -118,13 +130,8 @@ def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHoo
         pl.seed_everything(inputs.seed, workers=True, verbose=False)
         datamodule = make_datamodule(inputs.train.images, partition.labels, inputs.test.images,
                                      truth.labels, inputs.data, inputs.seed)
-        model = build_classifier(inputs.extractor, partition.n_classes, inputs.model,
-                                 inputs.data.augment)
-        if index > 1 and cfg.warm_start:
-            model.backbone.load_state_dict(backbone_state(_require(results[-1].fit.checkpoint,
-                                                                   index - 1)))
-            log.info("round %d/%d: warm start from round %d's backbone", index, cfg.rounds,
-                     index - 1)
+        warm = results[-1].fit.checkpoint if index > 1 and cfg.warm_start else None
+        model = initial_classifier(inputs, partition.n_classes, warm)
         fit = fine_tune(model, datamodule, inputs.trainer, out_dir, make_logger(index))
 
         log.info("round %d/%d: evaluate", index, cfg.rounds)
@@ -141,5 +148,6 @@ def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHoo
 
 def _require(checkpoint: Path | None, index: int) -> Path:
     if checkpoint is None or not Path(checkpoint).exists():
-        raise RuntimeError(f"round {index} left no checkpoint to take descriptors from")
+        where = f"round {index} left no checkpoint" if index else f"no checkpoint at {checkpoint}"
+        raise RuntimeError(f"{where} to take the backbone from")
     return Path(checkpoint)

@@ -32,7 +32,8 @@ import numpy as np
 STRATEGIES = ("location_appearance", "appearance_graph")
 EXPERIMENT = "discovery_bench"
 METRICS = (("partition/n_classes", "classes", "{:.0f}"), ("test/sr_top5", "SR@5", "{:.3f}"),
-           ("test/sr_top1", "SR@1", "{:.3f}"), ("test/loc_median_m", "loc. median [m]", "{:.1f}"))
+           ("test/sr_top1", "SR@1", "{:.3f}"), ("test/loc_median_m", "loc. median [m]", "{:.1f}"),
+           ("discovery/ari_prev", "ARI vs previous round", "{:.3f}"))
 
 
 def vpcframe() -> str:
@@ -74,30 +75,33 @@ def summarise(args: argparse.Namespace) -> None:
             if r.info.status == "FINISHED" and "discovery.rounds" in r.data.params:
                 runs.append(r)
                 clients[r.info.run_id] = client
-    table: dict[tuple[str, int], dict[str, list[float]]] = {}
+    table: dict[tuple[str, str, int], dict[str, list[float]]] = {}
     single: dict[tuple[str, str], dict[str, float]] = {}
     for r in runs:
         strategy, seed = r.data.params["strategy.name"], r.data.params["seed"]
+        preset = r.data.params.get("dataset.preset", "?")
         rounds = int(r.data.params["discovery.rounds"])
         if rounds == 1:
             single[(strategy, seed)] = r.data.metrics
             continue
         for key, _, _ in METRICS:
             for m in clients[r.info.run_id].get_metric_history(r.info.run_id, key):
-                table.setdefault((strategy, m.step), {}).setdefault(key, []).append(m.value)
-    head = "| strategy | round | seeds | " + " | ".join(name for _, name, _ in METRICS) + " |"
+                table.setdefault((preset, strategy, m.step), {}).setdefault(key, []).append(m.value)
+    head = "| world | strategy | round | seeds | " + " | ".join(name for _, name, _ in METRICS) + " |"
     print(head)
-    print("|" + "---|" * (3 + len(METRICS)))
-    for (strategy, step), values in sorted(table.items()):
+    print("|" + "---|" * (4 + len(METRICS)))
+    for (preset, strategy, step), values in sorted(table.items()):
         if step not in (1, args.rounds) and not args.all_rounds:
             continue
         cells = []
         for key, _, fmt in METRICS:
             v = np.asarray(values.get(key, []), dtype=float)
-            sd = v.std(ddof=1) if len(v) > 1 else float("nan")
-            cells.append(f"{fmt.format(v.mean())} ± {fmt.format(sd)}" if len(v) else "–")
+            if len(v) > 1:
+                cells.append(f"{fmt.format(v.mean())} ± {fmt.format(v.std(ddof=1))}")
+            else:
+                cells.append(fmt.format(v.mean()) if len(v) else "–")
         n = len(values.get("test/sr_top5", []))
-        print(f"| {strategy} | {step} | {n} | " + " | ".join(cells) + " |")
+        print(f"| {preset} | {strategy} | {step} | {n} | " + " | ".join(cells) + " |")
     for (strategy, seed), metrics in sorted(single.items()):
         match = [r for r in runs if r.data.params["strategy.name"] == strategy
                  and r.data.params["seed"] == seed and r.data.params["discovery.rounds"] != "1"]

@@ -76,13 +76,13 @@ def summarise(args: argparse.Namespace) -> None:
                 runs.append(r)
                 clients[r.info.run_id] = client
     table: dict[tuple[str, str, int], dict[str, list[float]]] = {}
-    single: dict[tuple[str, str], dict[str, float]] = {}
+    single: dict[tuple[str, str, str], dict[str, float]] = {}
     for r in runs:
         strategy, seed = r.data.params["strategy.name"], r.data.params["seed"]
         preset = r.data.params.get("dataset.preset", "?")
         rounds = int(r.data.params["discovery.rounds"])
         if rounds == 1:
-            single[(strategy, seed)] = r.data.metrics
+            single[(preset, strategy, seed)] = r.data.metrics
             continue
         for key, _, _ in METRICS:
             for m in clients[r.info.run_id].get_metric_history(r.info.run_id, key):
@@ -102,15 +102,16 @@ def summarise(args: argparse.Namespace) -> None:
                 cells.append(fmt.format(v.mean()) if len(v) else "–")
         n = len(values.get("test/sr_top5", []))
         print(f"| {preset} | {strategy} | {step} | {n} | " + " | ".join(cells) + " |")
-    for (strategy, seed), metrics in sorted(single.items()):
+    for (preset, strategy, seed), metrics in sorted(single.items()):
         match = [r for r in runs if r.data.params["strategy.name"] == strategy
+                 and r.data.params.get("dataset.preset", "?") == preset
                  and r.data.params["seed"] == seed and r.data.params["discovery.rounds"] != "1"]
         for r in match:
             h = {m.key: m.value for k in ("test/sr_top5", "test/loc_median_m")
                  for m in clients[r.info.run_id].get_metric_history(r.info.run_id, k)
                  if m.step == 1}
             same = all(np.isclose(h[k], metrics[k]) for k in h)
-            print(f"\nrounds=1 run ({strategy}, seed {seed}) vs round 1 of the rounds="
+            print(f"\nrounds=1 run ({preset}, {strategy}, seed {seed}) vs round 1 of the rounds="
                   f"{r.data.params['discovery.rounds']} run: "
                   + ", ".join(f"{k} {metrics[k]:.4f} vs {h[k]:.4f}" for k in h)
                   + (" (equal)" if same else " (DIFFERENT)"))

@@ -95,9 +95,10 @@ class _StageClock:
     def __init__(self) -> None:
         self.t0 = time.perf_counter()
 
-    def start(self, stage: str) -> None:
+    def start(self, stage: str, note: str = "") -> None:
         i = self.STAGES.index(stage) + 1
-        log.info("[%d/%d] %s (t=%.0fs)", i, len(self.STAGES), stage, time.perf_counter() - self.t0)
+        log.info("[%d/%d] %s%s (t=%.0fs)", i, len(self.STAGES), stage, f", {note}" if note else "",
+                 time.perf_counter() - self.t0)
 
 
 def format_metrics(metrics: dict[str, float]) -> str:
@@ -142,7 +143,6 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
         log.info("strategy %r needs no appearance features: none computed",
                  parts.strategy.config.name)
 
-    clock.start("partition")  # ... "ground truth", "fine-tune", "evaluate": once per round
     if run is not None:
         run.log_metrics(info)
     inputs = RoundInputs(
@@ -152,7 +152,8 @@ def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
         cache_dir=cache_dir, job_dir=job_dir)
     tracker = RoundTracker(parts.discovery.rounds, train, job_dir, run, bool(cfg.plots.enabled),
                            title=parts.strategy.config.name)
-    results = run_rounds(inputs, features, tracker, make_logger=lambda index: _logger(run))
+    results = run_rounds(inputs, features, tracker, make_logger=lambda index: _logger(run),
+                         on_stage=clock.start)  # partition ... evaluate, once per round
     final = results[-1]
     ctx, test_metrics = final.ctx, final.metrics
     all_metrics = {**test_metrics, **partition_metrics(final.partition)}

@@ -93,13 +93,18 @@ def initial_classifier(inputs: RoundInputs, n_classes: int,
 
 
 def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHooks,
-               make_logger: Callable[[int], Any] = lambda index: None) -> list[RoundResult]:
+               make_logger: Callable[[int], Any] = lambda index: None,
+               on_stage: Callable[[str, str], None] = lambda stage, note: None,
+               ) -> list[RoundResult]:
     """Run ``inputs.discovery.rounds`` rounds; return them in order (the last is the result).
 
     Args:
         features: ``(N, D)`` descriptors for round 1 (``None`` if the strategy needs none).
         hooks: told of each partition (before training) and of each evaluated round.
         make_logger: the Lightning logger of round ``index`` (or ``None``).
+        on_stage: called as each stage of a round starts, with the stage's name
+            (``partition``, ``ground truth``, ``fine-tune``, ``evaluate``) and a note naming the
+            round when there are several (``"round 2/3"``, else ``""``): the run's progress.
 
     Each round's fine-tuning starts from torch's RNG seeded with ``inputs.seed``, so a round's
     result does not depend on what drew random numbers before it (e.g. whether descriptors
@@ -109,6 +114,8 @@ def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHoo
     results: list[RoundResult] = []
     for index in range(1, cfg.rounds + 1):
         out_dir = round_dir(inputs, index)
+        note = f"round {index}/{cfg.rounds}" if cfg.rounds > 1 else ""
+        on_stage("partition", note)
         record = None
         if index > 1:
             previous = results[-1].fit.checkpoint
@@ -117,6 +124,7 @@ def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHoo
                 inputs.extractor, _require(previous, index - 1), inputs.train, inputs.cache_dir,
                 batch_size=inputs.data.feature_batch_size, num_workers=inputs.data.num_workers)
         partition = partition_training(inputs.strategy, inputs.train.poses, features, inputs.seed)
+        on_stage("ground truth", note)
         truth = label_test_images(inputs.match, partition.labels)
         log.info("round %d/%d: %d classes; ground truth: %d valid, %d invalid test images",
                  index, cfg.rounds, partition.n_classes, truth.n_valid, truth.n_invalid)
@@ -125,7 +133,7 @@ def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHoo
             raise RuntimeError("no test image has a valid ground truth (check gt.max_distance_m "
                                "and gt.max_heading_deg)")
 
-        log.info("round %d/%d: fine-tune (%s)", index, cfg.rounds, out_dir)
+        on_stage("fine-tune", note)
 
         pl.seed_everything(inputs.seed, workers=True, verbose=False)
         datamodule = make_datamodule(inputs.train.images, partition.labels, inputs.test.images,
@@ -134,7 +142,7 @@ def run_rounds(inputs: RoundInputs, features: np.ndarray | None, hooks: RoundHoo
         model = initial_classifier(inputs, partition.n_classes, warm)
         fit = fine_tune(model, datamodule, inputs.trainer, out_dir, make_logger(index))
 
-        log.info("round %d/%d: evaluate", index, cfg.rounds)
+        on_stage("evaluate", note)
         logits = predict_test_logits(fit.model, datamodule, inputs.trainer)
         ctx = EvalContext(logits=logits, gt_labels=truth.labels,
                           class_sizes=partition.class_sizes, train_xy=inputs.train.poses.xy,

@@ -3,13 +3,31 @@
 from __future__ import annotations
 
 from pathlib import Path
+from urllib.parse import unquote
 
 from omegaconf import OmegaConf
+
+SQLITE_PREFIX = "sqlite:///"
+#: The default store's file name under ``paths.outputs`` (``tracking.uri``'s default).
+DEFAULT_DATABASE = "mlflow.db"
 
 
 def sqlite_uri(path: str) -> str:
     """``sqlite:///<absolute path>`` for a path relative to the current folder."""
-    return "sqlite:///" + str(Path(path).expanduser().resolve())
+    return SQLITE_PREFIX + str(Path(path).expanduser().resolve())
+
+
+def sqlite_path(tracking_uri: str) -> Path | None:
+    """The database file of a ``sqlite:///`` tracking URI, absolute, percent-escapes decoded
+    and any ``?query`` dropped; ``None`` for other URIs and for an in-memory database. The one
+    place that reads a SQLite URI (the store lock, the artifact folder, the reachability check
+    and the report all use it)."""
+    if not tracking_uri.startswith(SQLITE_PREFIX):
+        return None
+    path = unquote(tracking_uri[len(SQLITE_PREFIX):].split("?", 1)[0])
+    if path in ("", ":memory:"):
+        return None
+    return Path(path).expanduser().resolve()
 
 
 def abspath(path: str) -> str:

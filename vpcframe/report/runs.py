@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Iterable
-from urllib.parse import unquote
 
 import numpy as np
 import pandas as pd
@@ -19,7 +17,7 @@ from mlflow.entities import Run, ViewType
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
-from vpcframe.config.resolvers import sqlite_uri
+from vpcframe.config.resolvers import DEFAULT_DATABASE, sqlite_path, sqlite_uri
 from vpcframe.report.columns import IDENTITIES, MetricColumn
 from vpcframe.report.metric_columns import discover_columns
 from vpcframe.tracking import names
@@ -59,20 +57,18 @@ class RunSelection:
 
 def default_tracking_uri() -> str:
     """``$MLFLOW_TRACKING_URI`` when set, else ``sqlite:///<cwd>/outputs/mlflow.db``."""
-    return os.environ.get("MLFLOW_TRACKING_URI") or sqlite_uri("outputs/mlflow.db")
+    return os.environ.get("MLFLOW_TRACKING_URI") or sqlite_uri(f"outputs/{DEFAULT_DATABASE}")
 
 
 def open_client(tracking_uri: str) -> MlflowClient:
     """A client of ``tracking_uri``. A ``sqlite:///`` URI must name an existing file: opening a
     missing one would silently create an empty database."""
-    prefix = "sqlite:///"
-    if tracking_uri.startswith(prefix):
-        path = Path(unquote(tracking_uri[len(prefix) :].split("?", 1)[0]))
-        if str(path) not in ("", ".", ":memory:") and not path.is_file():
-            raise ReportError(
-                f"no MLflow database at {path} (from tracking URI {tracking_uri!r}); run an "
-                f"experiment first, or pass --tracking-uri / set MLFLOW_TRACKING_URI"
-            )
+    path = sqlite_path(tracking_uri)
+    if path is not None and not path.is_file():
+        raise ReportError(
+            f"no MLflow database at {path} (from tracking URI {tracking_uri!r}); run an "
+            f"experiment first, or pass --tracking-uri / set MLFLOW_TRACKING_URI"
+        )
     return MlflowClient(tracking_uri=tracking_uri)
 
 

@@ -14,7 +14,7 @@ import logging
 from mlflow.entities import Run
 from mlflow.tracking import MlflowClient
 
-from vpcframe.tracking.store import sqlite_path
+from vpcframe.config.resolvers import sqlite_path
 
 log = logging.getLogger(__name__)
 

@@ -16,6 +16,7 @@ from mlflow.entities import Metric, Param, RunTag
 from mlflow.tracking import MlflowClient
 
 from vpcframe import __version__
+from vpcframe.config.resolvers import sqlite_path
 from vpcframe.tracking import names
 from vpcframe.tracking.reachability import check_tracking_uri
 from vpcframe.tracking.redact import redact_uri
@@ -47,14 +48,11 @@ def default_artifact_location(tracking_uri: str, experiment: str) -> str | None:
     ``./mlruns`` under the current folder). For an in-memory database and any other store (a
     tracking server, PostgreSQL): ``None``, i.e. the store's or server's own default.
     """
-    prefix = "sqlite:///"
-    if not tracking_uri.startswith(prefix):
-        return None
-    path = tracking_uri[len(prefix):].split("?", 1)[0]
-    if path in ("", ":memory:"):
+    database = sqlite_path(tracking_uri)
+    if database is None:
         return None
     folder = re.sub(r"[^A-Za-z0-9._-]", "_", experiment).strip(".") or "_"
-    return (Path(path).expanduser().resolve().parent / ARTIFACTS_DIRNAME / folder).as_uri()
+    return (database.parent / ARTIFACTS_DIRNAME / folder).as_uri()
 
 
 def artifact_location_uri(location: str) -> str:

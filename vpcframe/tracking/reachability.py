@@ -19,9 +19,9 @@ from __future__ import annotations
 import os
 import socket
 import time
-from pathlib import Path
 from urllib.parse import urlsplit
 
+from vpcframe.config.resolvers import sqlite_path
 from vpcframe.tracking.redact import redact_uri
 
 #: Default timeout of the check, in seconds (the issue's budget is 15 s in all).
@@ -79,10 +79,10 @@ def _check_tcp(uri: str, scheme: str, timeout_s: float) -> None:
 
 
 def _check_sqlite(uri: str) -> None:
-    path = uri[len("sqlite:///"):].split("?", 1)[0]
-    if path in ("", ":memory:"):
+    database = sqlite_path(uri)
+    if database is None:
         return
-    folder = Path(path).expanduser().parent
+    folder = database.parent
     existing = folder
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent

@@ -21,28 +21,18 @@ import hashlib
 import logging
 import tempfile
 from pathlib import Path
-from urllib.parse import unquote
 
 from filelock import FileLock
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
+
+from vpcframe.config.resolvers import sqlite_path
 
 log = logging.getLogger(__name__)
 
 #: Seconds a process waits for another one preparing the same store.
 LOCK_TIMEOUT_S = 600.0
 
-_SQLITE_PREFIX = "sqlite:///"
-
-
-def sqlite_path(tracking_uri: str) -> Path | None:
-    """The database file of a ``sqlite:///`` URI (``None`` for other URIs and ``:memory:``)."""
-    if not tracking_uri.startswith(_SQLITE_PREFIX):
-        return None
-    path = unquote(tracking_uri[len(_SQLITE_PREFIX):].split("?", 1)[0])
-    if path in ("", ":memory:"):
-        return None
-    return Path(path).expanduser().resolve()
 
 
 def lock_path(tracking_uri: str) -> Path:

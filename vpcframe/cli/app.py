@@ -19,7 +19,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from vpcframe.config.store import register_configs
 from vpcframe.tracking import names
-from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 from vpcframe.tracking.params import default_run_name, flatten_config
 
 log = logging.getLogger("vpcframe")
@@ -30,7 +29,9 @@ def run_job(cfg: DictConfig) -> float | None:
 
     Returns ``test/sr_top5`` (for Hydra sweepers that optimise a value) when it was computed.
     """
+    # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
     from vpcframe.pipeline import build_parts, run_experiment
+    from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 
     hydra_cfg = HydraConfig.get()
     job_dir = Path(hydra_cfg.runtime.output_dir)

@@ -20,13 +20,13 @@ prefix             layer
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
-
-import torch
-from torch import nn
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionExtractor
 from vpcframe.validation import check_bool
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    from torch import nn
 
 FC6_DIM = 4096
 FC7_DIM = 4096
@@ -48,25 +48,6 @@ class AlexNetConfig(TorchvisionConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_bool("extractor.fc6_relu", self.fc6_relu)
-
-
-class AlexNetTrunk(nn.Module):
-    """AlexNet's ``features`` → ``avgpool`` → flatten → ``classifier`` (a prefix of it).
-
-    ``classifier`` holds torchvision's first layers of AlexNet's classifier, with their
-    original indices (``classifier.1`` is fc6, ``classifier.4`` is fc7).
-    Input: ``(B, 3, H, W)`` normalised images; output ``(B, 4096)``.
-    """
-
-    def __init__(self, features: nn.Module, avgpool: nn.Module, classifier: nn.Sequential) -> None:
-        super().__init__()
-        self.features = features
-        self.avgpool = avgpool
-        self.classifier = classifier
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x = self.avgpool(self.features(x))
-        return self.classifier(torch.flatten(x, 1))
 
 
 class AlexNetExtractor(TorchvisionExtractor):
@@ -97,6 +78,8 @@ class AlexNetExtractor(TorchvisionExtractor):
 
     def build_descriptor_model(self) -> nn.Module:
         """``(B, 3, S, S)`` → ``(B, 4096)`` fc6 activations, eval mode (dropout off)."""
+        from vpcframe.extractors.alexnet_trunk import AlexNetTrunk
+
         full = self.build_full_model()
         # classifier[0] is dropout (identity in eval), [1] fc6, [2] its ReLU.
         end = 3 if self.config.fc6_relu else 2
@@ -104,7 +87,9 @@ class AlexNetExtractor(TorchvisionExtractor):
         return model.eval()
 
     def build_backbone(self) -> tuple[nn.Module, int]:
-        """A fresh ``(AlexNetTrunk, 4096)``: conv1..fc7 + ReLU (with torchvision's dropouts
+        """A fresh ``(alexnet_trunk.AlexNetTrunk, 4096)``: conv1..fc7 + ReLU (with torchvision's dropouts
         before fc6 and fc7), in training mode."""
+        from vpcframe.extractors.alexnet_trunk import AlexNetTrunk
+
         full = self.build_full_model()
         return AlexNetTrunk(full.features, full.avgpool, full.classifier[:6]), FC7_DIM

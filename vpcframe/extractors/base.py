@@ -12,9 +12,7 @@ import contextlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
-
-import torch
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from vpcframe.extractors.preprocess import (
     IMAGENET_MEAN,
@@ -24,6 +22,9 @@ from vpcframe.extractors.preprocess import (
 )
 from vpcframe.plugins.contracts import Extractor, ExtractorConfig
 from vpcframe.validation import check_choice, check_int
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    import torch
 
 #: Bumped whenever the code that computes descriptors changes their values; part of the
 #: fingerprint, so old cache entries are not reused.
@@ -83,6 +84,8 @@ class NetworkExtractorConfig(ExtractorConfig):
 def seeded_init(seed: int) -> Iterator[None]:
     """Run the body with torch's CPU RNG seeded to ``seed``, restoring the caller's RNG state
     afterwards (building a model never perturbs the experiment's random stream)."""
+    import torch
+
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         yield

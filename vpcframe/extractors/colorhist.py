@@ -5,14 +5,19 @@ tests. Its backbone is a small CNN with random initialisation (NOT pretrained), 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, List
-
-from torch import nn
+from typing import TYPE_CHECKING, Any, ClassVar, List
 
 from vpcframe.extractors.base import BaseExtractor, check_weights_fields, seeded_init
-from vpcframe.extractors.histogram import COLOR_SPACES, NORMS, ColorHistogram, SmallConvNet
 from vpcframe.plugins.contracts import ExtractorConfig
 from vpcframe.validation import check_choice, check_int
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    from torch import nn
+
+#: Accepted ``extractor.color_space`` and ``extractor.norm`` values (shared with
+#: :mod:`vpcframe.extractors.histogram`, which holds the torch modules).
+COLOR_SPACES = ("hsv", "rgb")
+NORMS = ("l1", "l2")
 
 MAX_DESCRIPTOR_DIM = 1 << 16
 
@@ -94,11 +99,15 @@ class ColorHistExtractor(BaseExtractor):
         return [f"features.{i}." for i in range(self.config.backbone_stages)]
 
     def build_descriptor_model(self) -> nn.Module:
+        from vpcframe.extractors.histogram import ColorHistogram
+
         cfg = self.config
         return ColorHistogram(self.mean, self.std, cfg.color_space, cfg.bins, cfg.grid, cfg.norm).eval()
 
     def build_backbone(self) -> tuple[nn.Module, int]:
         """A fresh randomly initialised :class:`SmallConvNet` (not pretrained) and its width."""
+        from vpcframe.extractors.histogram import SmallConvNet
+
         with seeded_init(self.config.init_seed):
             net = SmallConvNet(self.config.backbone_width, self.config.backbone_stages)
         return net, net.out_dim

@@ -27,15 +27,16 @@ from __future__ import annotations
 import importlib.metadata
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
-
-import torch
-from torch import nn
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from vpcframe.extractors.base import NetworkExtractorConfig
 from vpcframe.extractors.network import NetworkExtractor
 from vpcframe.extractors.weights import WeightsUnavailableError, load_state_dict_file
 from vpcframe.validation import check_real
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    import torch
+    from torch import nn
 
 MODEL_NAME = "efficientnet-lite0"
 FEATURE_DIM = 1280
@@ -132,6 +133,8 @@ class EfficientNetLite0Extractor(NetworkExtractor):
         }
 
     def _trunk(self) -> nn.Module:
+        from torch import nn
+
         model = self.build_full_model()
         model._fc = nn.Identity()
         return model

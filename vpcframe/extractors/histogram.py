@@ -7,10 +7,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from vpcframe.extractors.colorhist import COLOR_SPACES, NORMS
 from vpcframe.extractors.preprocess import denormalize_images
-
-COLOR_SPACES = ("hsv", "rgb")
-NORMS = ("l1", "l2")
 
 
 def rgb_to_hsv(rgb: torch.Tensor) -> torch.Tensor:

@@ -10,10 +10,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from pathlib import Path
-from typing import Any, ClassVar
-
-import torch
-from torch import nn
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from vpcframe.extractors.base import BaseExtractor, NetworkExtractorConfig, seeded_init
 from vpcframe.extractors.weights import (
@@ -22,6 +19,10 @@ from vpcframe.extractors.weights import (
     file_identity,
     load_state_dict_file,
 )
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    import torch
+    from torch import nn
 
 
 class NetworkExtractor(BaseExtractor):
@@ -79,6 +80,8 @@ class NetworkExtractor(BaseExtractor):
         if weights == "path":
             return {"source": "path", **file_identity(Path(str(self.config.weights_path)).expanduser())}
         if weights == "none":
+            import torch
+
             return {"source": "random", "init_seed": self.config.init_seed,
                     "torch": torch.__version__.split("+")[0]}
         return {"source": "imagenet", **self._imagenet_identity()}

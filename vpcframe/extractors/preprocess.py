@@ -6,11 +6,12 @@ Every extractor's :meth:`~vpcframe.plugins.contracts.Extractor.preprocess` is on
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
-import torch
-import torch.nn.functional as F
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    import torch
 
 #: ImageNet channel statistics (RGB, on images scaled to [0, 1]) used by torchvision and the
 #: EfficientNet-Lite weights.
@@ -24,6 +25,8 @@ RESIZE_MODE = "bilinear-antialias"
 def as_uint8_batch(images: Any) -> torch.Tensor:
     """Return ``images`` as a ``(B, H, W, 3)`` uint8 torch tensor (numpy arrays are wrapped,
     not copied where possible); raise :class:`ValueError` for another shape or dtype."""
+    import torch
+
     if isinstance(images, np.ndarray):
         images = torch.from_numpy(np.ascontiguousarray(images))
     if not isinstance(images, torch.Tensor):
@@ -53,6 +56,9 @@ def normalize_images(
     Returns:
         ``(B, 3, size, size)`` float32 contiguous tensor ``(images / 255 - mean) / std``.
     """
+    import torch
+    import torch.nn.functional as F
+
     batch = as_uint8_batch(images)
     # One pass to a contiguous float copy, then in-place scale and shift on that copy.
     x = batch.permute(0, 3, 1, 2).to(torch.float32, memory_format=torch.contiguous_format)
@@ -69,6 +75,8 @@ def denormalize_images(
 ) -> torch.Tensor:
     """Inverse of :func:`normalize_images` (without the resize): ``(B, 3, H, W)`` normalised
     floats → ``(B, 3, H, W)`` float32 RGB in [0, 1] (clamped)."""
+    import torch
+
     mean_t = torch.tensor(mean, dtype=x.dtype, device=x.device).view(1, 3, 1, 1)
     std_t = torch.tensor(std, dtype=x.dtype, device=x.device).view(1, 3, 1, 1)
     return (x * std_t + mean_t).clamp_(0.0, 1.0)

@@ -19,11 +19,12 @@ prefix          stage
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
-
-from torch import nn
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionExtractor
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    from torch import nn
 
 
 @dataclass
@@ -61,6 +62,8 @@ class _ResNetExtractor(TorchvisionExtractor):
         return getattr(tvm, self.arch)(weights=None)
 
     def _trunk(self) -> nn.Module:
+        from torch import nn
+
         model = self.build_full_model()
         model.fc = nn.Identity()
         return model

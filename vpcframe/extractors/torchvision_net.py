@@ -9,14 +9,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
-
-import torch
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from vpcframe.extractors.base import NetworkExtractorConfig
 from vpcframe.extractors.network import NetworkExtractor
 from vpcframe.extractors.weights import torchvision_file_name, torchvision_state_dict
 from vpcframe.validation import check_bool
+
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    import torch
 
 
 @dataclass

@@ -22,10 +22,11 @@ import urllib.error
 import urllib.parse
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
-from torch import nn
+if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
+    import torch
+    from torch import nn
 
 
 class WeightsError(RuntimeError):
@@ -80,6 +81,8 @@ def file_identity(path: str | os.PathLike[str]) -> dict[str, Any]:
 def _unwrap_state_dict(obj: Any, source: str) -> dict[str, torch.Tensor]:
     """Accept a plain state dict, or one nested under ``state_dict``/``model``, optionally with
     the ``module.`` prefix of ``nn.DataParallel``; return ``{name: tensor}``."""
+    import torch
+
     if isinstance(obj, Mapping):
         for wrapper in ("state_dict", "model"):
             inner = obj.get(wrapper)
@@ -105,6 +108,8 @@ def load_state_dict_file(path: str | os.PathLike[str], *,
         FileNotFoundError: no file at ``path`` (the message names ``what``).
         WeightsFileError: the file is not a loadable state dict.
     """
+    import torch
+
     p = Path(path).expanduser()
     if not p.is_file():
         raise FileNotFoundError(f"{what}: no weights file at {str(p)!r}")
@@ -176,6 +181,8 @@ def apply_state_dict(
 def hub_checkpoint_dir() -> Path:
     """The folder torchvision downloads weights into and reads them from:
     ``torch.hub.get_dir()/checkpoints`` (``$TORCH_HOME/hub/checkpoints``)."""
+    import torch
+
     return Path(torch.hub.get_dir()) / "checkpoints"
 
 

@@ -5,14 +5,15 @@ from __future__ import annotations
 import atexit
 import logging
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hydra.experimental.callback import Callback
-from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig
 
 from vpcframe.tracking import names
-from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
+
+if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
+    from mlflow.tracking import MlflowClient
 
 log = logging.getLogger(__name__)
 
@@ -30,6 +31,8 @@ class MlflowSweepCallback(Callback):
         self._run_id: str | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
+
         overrides = " ".join(config.hydra.overrides.task)
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
@@ -50,6 +53,8 @@ class MlflowSweepCallback(Callback):
     def _end(self, aborted: bool) -> None:
         if self._client is None or self._run_id is None:
             return
+        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
+
         client, run_id = self._client, self._run_id
         self._client = self._run_id = None
         os.environ.pop(SWEEP_PARENT_ENV, None)

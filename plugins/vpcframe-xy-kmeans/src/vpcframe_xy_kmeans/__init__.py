@@ -6,8 +6,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from sklearn.cluster import KMeans
-from sklearn.exceptions import ConvergenceWarning
 
 from vpcframe.plugins.contracts import Strategy, StrategyConfig
 from vpcframe.types import Poses
@@ -42,6 +40,11 @@ class XYKMeansStrategy(Strategy):
             raise ValueError(f"strategy.K={self.config.K} exceeds the {n_images} training images")
 
     def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
+        # scikit-learn is imported here, where it is used: listing plugins or composing a
+        # config imports this module and must stay fast.
+        from sklearn.cluster import KMeans
+        from sklearn.exceptions import ConvergenceWarning
+
         self.check_inputs(len(poses))
         km = KMeans(n_clusters=self.config.K, n_init=self.config.n_init, random_state=seed)
         with warnings.catch_warnings():

@@ -1,9 +1,12 @@
-"""Stage 6: classify the test session (Lightning test) and score it with the metric plugins."""
+"""Stage 6: classify the test session (a plain inference loop) and score it with the metric
+plugins."""
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
-import pytorch_lightning as pl
+import torch
 
 from vpcframe.config.schema import TrainerConfig
 from vpcframe.plugins.contracts import EvalContext, Metric
@@ -17,16 +20,53 @@ def predict_test_logits(model: PlaceClassifier, datamodule: PlaceDataModule,
 
     Evaluation runs in this process on one device, whatever strategy fitting used (a spawned
     DDP rank cannot hand logits back), without a logger: the metric plugins do the scoring.
+    It is a plain loop over the test loader's batches (the model in eval mode, under
+    ``torch.inference_mode``, autocast for a 16-bit precision): the same forward as
+    ``Trainer.test`` with :meth:`PlaceClassifier.test_step`, without a second Trainer.
     """
-    trainer = pl.Trainer(
-        accelerator=trainer_cfg.accelerator, devices=1, precision=trainer_cfg.precision,
-        logger=False, enable_checkpointing=False, enable_model_summary=False,
-        enable_progress_bar=trainer_cfg.enable_progress_bar,
-    )
-    trainer.test(model, datamodule=datamodule, verbose=False)
-    if model.test_logits is None:
-        raise RuntimeError("the test loop produced no logits")
-    return model.test_logits
+    device = inference_device(trainer_cfg.accelerator)
+    loader = datamodule.test_dataloader()
+    n = len(datamodule.test_set)
+    was_training = model.training
+    model.to(device).eval()
+    out: np.ndarray | None = None
+    seen = np.zeros(n, dtype=bool)
+    try:
+        with torch.inference_mode(), _autocast(device, trainer_cfg.precision):
+            for images, _, index in loader:
+                logits = model(images.to(device, non_blocking=True)).float().cpu().numpy()
+                if out is None:
+                    out = np.empty((n, logits.shape[1]), dtype=np.float32)
+                rows = index.numpy()
+                out[rows] = logits
+                seen[rows] = True
+    finally:
+        model.train(was_training)
+    if out is None or not seen.all():
+        raise RuntimeError("the test loop produced no logits" if out is None else
+                           f"the test loop missed {int((~seen).sum())} of {n} test images")
+    model.test_logits = out
+    return out
+
+
+def inference_device(accelerator: str) -> torch.device:
+    """The device test inference runs on for ``trainer.accelerator`` (``cpu``; ``gpu``/``cuda``
+    and ``auto`` use the first CUDA device when there is one, ``mps`` Apple's GPU)."""
+    name = str(accelerator).lower()
+    if name in ("gpu", "cuda", "auto") and torch.cuda.is_available():
+        return torch.device("cuda", 0)
+    mps = getattr(torch.backends, "mps", None)
+    if name in ("mps", "auto") and mps is not None and mps.is_available():
+        return torch.device("mps")
+    return torch.device("cpu")
+
+
+def _autocast(device: torch.device, precision: str):
+    precision = str(precision)
+    if precision.startswith(("16", "bf16")):  # 16-mixed, bf16-mixed, and the "-true" ones
+        dtype = torch.bfloat16 if precision.startswith("bf16") else torch.float16
+        return torch.autocast(device_type=device.type, dtype=dtype)
+    return contextlib.nullcontext()
 
 
 def score(metrics: dict[str, Metric], ctx: EvalContext) -> dict[str, float]:

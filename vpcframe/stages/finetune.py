@@ -64,7 +64,9 @@ def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
         filename="best",
         monitor="val/loss" if has_val else None,
         mode="min",
-        save_last=True,
+        # last.ckpt is a link to the checkpoint written in the same step (without a val split:
+        # every epoch's), not a second full write of the weights and optimiser state.
+        save_last="link",
         save_top_k=1,
     )
     trainer = pl.Trainer(
@@ -90,13 +92,16 @@ def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
 
 def fine_tune(model: PlaceClassifier, datamodule: PlaceDataModule, trainer_cfg: TrainerConfig,
               job_dir: Path, logger: Any | None = None) -> FitResult:
-    """Fit ``model``; afterwards it holds the best checkpoint's weights (by ``val/loss``)."""
+    """Fit ``model``; afterwards it holds the best checkpoint's weights (by ``val/loss``; without
+    a validation split, the last epoch's, which it already holds: nothing is read back)."""
     has_val = len(datamodule.val_set) > 0
     trainer, checkpoint = build_trainer(trainer_cfg, job_dir, logger, has_val)
     trainer.fit(model, datamodule=datamodule)
     best = checkpoint.best_model_path or checkpoint.last_model_path
     path = Path(best) if best else None
-    if path is not None and path.exists():
+    # One process and no val split: the checkpoint is the weights ``model`` holds already.
+    read_back = has_val or trainer.world_size > 1
+    if read_back and path is not None and path.exists():
         state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
         model.load_state_dict(state)
         log.info("loaded weights of %s", path)

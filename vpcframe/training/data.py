@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytorch_lightning as pl
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader, Dataset, default_collate
 
 from vpcframe.config.schema import DataConfig
 from vpcframe.validation import check_bool, check_int, check_real
@@ -25,7 +25,13 @@ def validate_data_config(cfg: DataConfig) -> None:
 
 class LabelledImages(Dataset):
     """Items ``(image, label, index)``: image ``(H, W, 3)`` uint8 tensor, label int64 (−1 for
-    an invalid test image), index the position in the source array."""
+    an invalid test image), index the position in the source array.
+
+    The DataLoader fetches a whole batch at once through :meth:`__getitems__`: one fancy-index
+    slice of the (memory-mapped) uint8 array per batch, ``(B, H, W, 3)``, no per-item tensors
+    and no collate copy. Use :func:`pass_batch` as the loader's ``collate_fn``. The array is
+    never copied as a whole: the loaders of train, val and test share the one array they get.
+    """
 
     def __init__(self, images: np.ndarray, labels: np.ndarray, indices: np.ndarray | None = None):
         if len(images) != len(labels):
@@ -41,6 +47,24 @@ class LabelledImages(Dataset):
         j = int(self.indices[i])
         image = torch.from_numpy(np.array(self.images[j], dtype=np.uint8, copy=True))
         return image, torch.tensor(self.labels[j]), torch.tensor(j)
+
+    def __getitems__(self, items: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The batch of positions ``items`` (in that order): ``(B, H, W, 3)`` uint8, ``(B,)``
+        int64 labels, ``(B,)`` int64 source indices — the same values as stacking
+        :meth:`__getitem__` of each position."""
+        rows = self.indices[np.asarray(items, dtype=np.int64)]
+        # Fancy indexing makes one fresh contiguous array: the only copy of these images.
+        images = torch.from_numpy(np.asarray(self.images[rows], dtype=np.uint8))
+        return images, torch.from_numpy(self.labels[rows]), torch.from_numpy(rows.astype(np.int64))
+
+
+def pass_batch(batch):
+    """``collate_fn`` for :class:`LabelledImages`: the batch is already collated by
+    :meth:`LabelledImages.__getitems__`; a list of per-item tuples (a custom sampler that
+    bypasses ``__getitems__``) is stacked as the default collate would."""
+    if isinstance(batch, tuple):
+        return batch
+    return default_collate(batch)
 
 
 @dataclass(frozen=True)
@@ -100,6 +124,7 @@ class PlaceDataModule(pl.LightningDataModule):
             num_workers=self.num_workers,
             persistent_workers=self.num_workers > 0,
             generator=generator,
+            collate_fn=pass_batch,
         )
 
     def train_dataloader(self) -> DataLoader:

@@ -8,7 +8,6 @@ from pathlib import Path
 
 from vpcframe.data.nclt import load_nclt_session
 from vpcframe.data.synthetic.config import SyntheticConfig
-from vpcframe.data.synthetic.generate import CAMERA, GenerationParams, ensure_world
 from vpcframe.plugins.contracts import Dataset
 from vpcframe.types import SessionPair
 from vpcframe.validation import check_int
@@ -30,6 +29,10 @@ class SyntheticDataset(Dataset):
 
     def __init__(self, config: SyntheticConfig) -> None:
         super().__init__(config)
+        # The generator (scipy, matplotlib) is imported when a dataset is built, not when the
+        # plugin is listed or its config composed.
+        from vpcframe.data.synthetic.generate import GenerationParams
+
         self.params = GenerationParams.from_config(config)
 
     def world_folder(self, cache_dir: Path) -> Path:
@@ -40,6 +43,8 @@ class SyntheticDataset(Dataset):
         """Both sessions at ``image_size²`` (generating the world first if needed)."""
         check_int("image_size", image_size, 1)
         cache_dir = Path(cache_dir)
+        from vpcframe.data.synthetic.generate import CAMERA, ensure_world
+
         root = ensure_world(self.params, cache_dir / CACHE_SUBDIR, progress=progress)
         c = self.config
         train, test = (load_nclt_session(root, date, CAMERA, image_size, cache_dir)

@@ -16,7 +16,7 @@ from vpcframe.training.module import PlaceClassifier
 
 
 def to_float(images: torch.Tensor) -> torch.Tensor:
-    return images.permute(0, 3, 1, 2).float() / 255.0
+    return images.permute(0, 3, 1, 2).contiguous().float() / 255.0
 
 
 def tiny_model(n_classes: int = 5) -> PlaceClassifier:
@@ -102,3 +102,20 @@ def test_fit_without_val_keeps_the_final_weights_and_links_last(tmp_path):
     last = tmp_path / "checkpoints" / "last.ckpt"
     assert last.exists()
     assert torch.load(last, map_location="cpu", weights_only=True)["global_step"] == 10
+
+
+def test_backbone_gets_channels_last_input_with_the_same_logits():
+    seen = []
+    model = tiny_model()
+    model.backbone.register_forward_pre_hook(lambda _, args: seen.append(args[0]))
+    images = torch.from_numpy(images_and_labels(6)[0])
+    model.eval()
+    with torch.inference_mode():
+        fast = model(images)
+        model.channels_last = False
+        plain = model(images)
+    assert seen[0].is_contiguous(memory_format=torch.channels_last)
+    # Without it the backbone gets the preprocessing's output as it is.
+    assert seen[1].stride() == to_float(images).stride()
+    assert seen[0].shape == seen[1].shape == (6, 3, 8, 8)
+    torch.testing.assert_close(fast, plain, rtol=1e-5, atol=1e-6)

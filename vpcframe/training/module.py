@@ -58,7 +58,9 @@ class PlaceClassifier(pl.LightningModule):
     """Classifies ``(B, H, W, 3)`` uint8 images into ``n_classes`` places.
 
     ``preprocess`` is the extractor's (uint8 → normalised float ``(B, 3, H, W)``); ``backbone``
-    maps that to ``(B, feature_dim)``. Logged: ``train/loss``, ``train/acc``, ``val/loss``,
+    maps that to ``(B, feature_dim)``. With ``channels_last`` (the default) the backbone gets
+    its input in channels-last memory format (same shape and values; pass ``False`` for a
+    backbone that calls ``.view`` on its activations). Logged: ``train/loss``, ``train/acc``, ``val/loss``,
     ``val/acc``. During ``test`` the logits of every test image are collected in index order
     (:attr:`test_logits`); scoring is left to the metric plugins.
     """
@@ -71,6 +73,7 @@ class PlaceClassifier(pl.LightningModule):
         preprocess: Callable[[torch.Tensor], torch.Tensor],
         model_cfg: ModelConfig,
         augment: bool = True,
+        channels_last: bool = True,
     ) -> None:
         super().__init__()
         validate_model_config(model_cfg)
@@ -81,6 +84,7 @@ class PlaceClassifier(pl.LightningModule):
         self.preprocess = preprocess
         self.cfg = model_cfg
         self.augment = augment
+        self.channels_last = channels_last
         self.n_classes = n_classes
         freeze_parameters(backbone, list(model_cfg.frozen), model_cfg.freeze_backbone)
         self.criterion = nn.CrossEntropyLoss(label_smoothing=model_cfg.label_smoothing)
@@ -91,6 +95,10 @@ class PlaceClassifier(pl.LightningModule):
         x = self.preprocess(images)
         if self.training and self.augment:
             x = augment_batch(x)
+        if self.channels_last and x.dim() == 4:
+            # NHWC memory (same shape): oneDNN's CPU convolutions run ~1.5-1.9x faster on it for
+            # EfficientNet-Lite0 at 128² (bench/training.md), and CUDA's with 16-bit precision.
+            x = x.contiguous(memory_format=torch.channels_last)
         return self.head(self.backbone(x))
 
     def _step(self, batch, stage: str) -> torch.Tensor:

@@ -23,8 +23,6 @@ from vpcframe.config.digest import config_hash
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking import names
-from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
-from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
 from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.params import flatten_config, job_run_name
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
@@ -40,7 +38,10 @@ def run_job(cfg: DictConfig) -> float | None:
     FINISHED run returns that run's objective without running (``vpcframe.tracking.completed``).
     How a failed or interrupted job ends is :mod:`vpcframe.cli.outcome`.
     """
+    # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
     from vpcframe.pipeline import build_parts, run_experiment
+    from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
+    from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
     from vpcframe.training import checkpoints
 
     signals.install()

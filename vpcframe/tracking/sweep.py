@@ -7,15 +7,16 @@ import logging
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hydra.experimental.callback import Callback
-from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig
 
 from vpcframe.tracking import names
-from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
 from vpcframe.tracking.redact import secrets_of_command_line
+
+if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
+    from mlflow.tracking import MlflowClient
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +53,8 @@ class MlflowSweepCallback(Callback):
             raise SystemExit(f"vpcframe: error: the sweep cannot start: {exc}") from exc
 
     def _start(self, config: DictConfig) -> None:
+        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
+
         if config.tracking.get("report_at_end"):
             _report_options(config, "check")  # a bad group-by key fails before any job runs
         redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
@@ -91,6 +94,8 @@ class MlflowSweepCallback(Callback):
     def _end(self, aborted: bool) -> None:
         if self._client is None or self._run_id is None:
             return
+        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
+
         client, run_id = self._client, self._run_id
         self._client = self._run_id = None
         os.environ.pop(SWEEP_PARENT_ENV, None)

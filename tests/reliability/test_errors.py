@@ -22,6 +22,8 @@ def test_validation_error_is_one_line_naming_the_key(tmp_path):
     assert job.proc.returncode == 1
     lines = _error_lines(job.stderr)
     assert lines == ["vpcframe: error: strategy.K must be an integer >= 1, got 0"], job.stderr
+    # Nothing else: no Hydra "Error executing job" line, no HYDRA_FULL_ERROR hint.
+    assert [ln for ln in job.stderr.splitlines() if ln.strip()] == lines, job.stderr
     assert "Traceback" not in job.stderr and 'File "' not in job.stderr, job.stderr
     # Checked before the run exists: no run in the store.
     client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")

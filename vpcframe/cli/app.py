@@ -76,7 +76,7 @@ def run_job(cfg: DictConfig) -> float | None:
     except Exception as exc:
         outcome.mark_job_dir(job_dir, exc, redactor)
         if outcome.is_user_error(exc):
-            raise outcome.as_user_error(exc, redactor) from exc
+            raise _user_error(exc, redactor) from exc
         raise
     status = "FAILED"
     try:
@@ -91,13 +91,31 @@ def run_job(cfg: DictConfig) -> float | None:
         exc = outcome.as_interrupt(caught)
         status = outcome.record_failure(exc, run, job_dir, redactor)
         if isinstance(exc, Exception) and outcome.is_user_error(exc):
-            raise outcome.as_user_error(exc, redactor) from exc
+            raise _user_error(exc, redactor) from exc
         if exc is not caught:
             raise exc from caught
         raise
     finally:
         run.end(status)
     return objective.value(metrics)
+
+
+def _user_error(exc: BaseException, redactor) -> BaseException:
+    """What to raise for a user error (:func:`vpcframe.cli.outcome.is_user_error`).
+
+    In a single run: the one line ``vpcframe: error: ...`` is printed here and ``SystemExit(1)``
+    is returned, which passes through Hydra's job runner untouched (Hydra would add two lines
+    of its own around a compact error). In a sweep: Hydra's compact error, so the launcher
+    records this job as failed and the sweep reports it as Hydra does. With
+    ``HYDRA_FULL_ERROR=1`` Hydra shows the whole traceback, as it always does.
+    """
+    from hydra.types import RunMode
+
+    error = outcome.as_user_error(exc, redactor)
+    if HydraConfig.get().mode == RunMode.RUN and os.environ.get("HYDRA_FULL_ERROR") != "1":
+        print(str(error), file=sys.stderr, flush=True)
+        return SystemExit(1)
+    return error
 
 
 @hydra.main(version_base="1.3", config_path="pkg://vpcframe.conf", config_name="config")

@@ -57,7 +57,8 @@ def one_line(exc: BaseException) -> str:
 
 
 def as_user_error(exc: BaseException, redact: Callable[[str], str] = str) -> UserError:
-    # Hydra adds its own line after it: "Set the environment variable HYDRA_FULL_ERROR=1 ...".
+    # Raised through Hydra (in a sweep), Hydra adds its own lines around it; a single run
+    # prints it alone (vpcframe.cli.app._user_error).
     return UserError(f"vpcframe: error: {redact(one_line(exc))}")
 
 

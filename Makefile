@@ -1,5 +1,6 @@
 # make run   - set up .venv if needed, run the default experiment (synthetic world, location, EfficientNet-Lite0)
-# make test  - set up, run the test suite
+# make test  - set up, run the test suite (all but the tests marked `long`)
+# make test-long - the `long` tests: whole jobs under signals, sweeps on real launchers/services (CI runs both)
 # VENV=path  - keep the virtualenv elsewhere (CI keeps it in ~/.cache/vpcframe-venv)
 # ARGS=...   - Hydra overrides for make run, e.g. make run ARGS="strategy=time strategy.K=30"
 # PYTEST_ARGS=... - extra pytest arguments, e.g. make test PYTEST_ARGS="-m 'not slow'"
@@ -19,7 +20,7 @@ ifneq ($(shell cat $(STAMP) 2>/dev/null),$(CURDIR))
 $(shell rm -f $(STAMP))
 endif
 
-.PHONY: setup run test lint bench clean-outputs
+.PHONY: setup run test test-long lint bench clean-outputs
 
 $(STAMP): pyproject.toml plugins/vpcframe-xy-kmeans/pyproject.toml plugins/vpcframe-example/pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -34,7 +35,10 @@ run: setup
 	$(BIN)/vpcframe $(ARGS)
 
 test: setup
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -m 'not long' $(PYTEST_ARGS)
+
+test-long: setup
+	$(BIN)/python -m pytest -m long $(PYTEST_ARGS)
 
 lint: setup
 	$(BIN)/ruff check vpcframe tests bench plugins

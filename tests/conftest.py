@@ -70,3 +70,20 @@ def shared_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A cache folder (worlds, decoded images, features) shared by the tests of one session,
     so the tiny synthetic world is generated once."""
     return tmp_path_factory.mktemp("vpcframe-cache")
+
+
+#: Test folders whose slow tests (whole jobs in subprocesses: signals, resume, sweeps on real
+#: launchers and services, discovery rounds) are marked ``long``: ``make test`` leaves them out
+#: to stay within its budget, ``make test-long`` (run by ``.ci/run``) runs them.
+LONG_AREAS = ("reliability", "scale", "discovery")
+
+
+def pytest_collection_modifyitems(config, items):
+    tests_dir = Path(__file__).resolve().parent
+    for item in items:
+        try:
+            area = Path(str(item.path)).resolve().relative_to(tests_dir).parts[0]
+        except ValueError:
+            continue
+        if area in LONG_AREAS and item.get_closest_marker("slow") is not None:
+            item.add_marker(pytest.mark.long)

@@ -9,7 +9,8 @@ Contracts               :class:`Strategy`, :class:`Extractor`, :class:`Metric`, 
                         their configs, :class:`EvalContext`, :func:`check_labels`
                         (``vpcframe/plugins/contracts.py``)
 Data types              :class:`Poses`, :class:`Session`, :class:`SessionPair` (``vpcframe/types.py``)
-Parameter checks        ``check_int``, ``check_real``, ``check_choice``, ... (``vpcframe/validation.py``)
+Parameter checks        ``check_int``, ``check_real``, ``check_choice``, ... (``vpcframe/validation.py``),
+                        :func:`require_at_most_images` (``vpcframe/strategies/base.py``)
 Labels                  :func:`group_labels`, :func:`relabel_first_appearance`
                         (``vpcframe/strategies/labels.py``)
 Intervals, headings     :func:`cue_values`, :func:`equal_intervals` (``vpcframe/strategies/cues.py``),
@@ -45,6 +46,7 @@ from vpcframe.plugins.contracts import (  # noqa: E402
     StrategyConfig,
     check_labels,
 )
+from vpcframe.strategies.base import require_at_most_images  # noqa: E402
 from vpcframe.strategies.cues import cue_values, equal_intervals  # noqa: E402
 from vpcframe.strategies.headings import heading_bins, n_heading_bins  # noqa: E402
 from vpcframe.strategies.labels import group_labels, relabel_first_appearance  # noqa: E402
@@ -63,6 +65,7 @@ __all__ = [
     "MetricConfig", "MetricDisplay", "PluginConfig", "Strategy", "StrategyConfig", "check_labels",
     "Poses", "Session", "SessionPair",
     "check_bool", "check_choice", "check_int", "check_optional_int", "check_real",
+    "require_at_most_images",
     "group_labels", "relabel_first_appearance", "cue_values", "equal_intervals",
     "heading_bins", "n_heading_bins", "heading_difference_deg", "wrap_angle",
 ]

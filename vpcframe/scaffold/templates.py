@@ -57,6 +57,7 @@ from vpcframe.api import (
     cue_values,
     equal_intervals,
     group_labels,
+    require_at_most_images,
 )
 
 
@@ -78,8 +79,7 @@ class {cls}(Strategy):
     plugin_api_version = {api}
 
     def check_inputs(self, n_images: int) -> None:
-        if self.config.K > n_images:
-            raise ValueError(f"strategy.K={{self.config.K}} exceeds the {{n_images}} training images")
+        require_at_most_images("K", self.config.K, n_images)
 
     def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         where = equal_intervals(cue_values(poses, "location"), self.config.K)

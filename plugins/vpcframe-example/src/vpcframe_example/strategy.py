@@ -16,6 +16,7 @@ from vpcframe.api import (
     equal_intervals,
     group_labels,
     heading_bins,
+    require_at_most_images,
 )
 
 
@@ -41,8 +42,7 @@ class TravelHeadingStrategy(Strategy):
     plugin_api_version = PLUGIN_API_VERSION
 
     def check_inputs(self, n_images: int) -> None:
-        if self.config.K > n_images:
-            raise ValueError(f"strategy.K={self.config.K} exceeds the {n_images} training images")
+        require_at_most_images("K", self.config.K, n_images)
 
     def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         where = equal_intervals(cue_values(poses, "location"), self.config.K)

@@ -14,6 +14,7 @@ from vpcframe.api import (
     StrategyConfig,
     check_int,
     relabel_first_appearance,
+    require_at_most_images,
 )
 
 
@@ -41,8 +42,7 @@ class XYKMeansStrategy(Strategy):
     plugin_api_version = PLUGIN_API_VERSION
 
     def check_inputs(self, n_images: int) -> None:
-        if self.config.K > n_images:
-            raise ValueError(f"strategy.K={self.config.K} exceeds the {n_images} training images")
+        require_at_most_images("K", self.config.K, n_images)
 
     def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         # scikit-learn is imported here, where it is used: listing plugins or composing a

@@ -5,9 +5,11 @@
 2. For each round and each strategy (``location`` and ``time_appearance`` by default), runs
    the peer script and ``vpcframe dataset=nclt ...`` one after the other (the order alternates
    between rounds), with matched settings: K=100, 2 epochs, batch 32, no augmentation, no
-   validation split, AdamW with the backbone at 0.1× lr, seed 0, EfficientNet-Lite0 at 128²,
-   metrics SR and NSR, no plots. Each vpcframe run gets an empty cache and output folder
-   (it decodes the images and computes features like the script does) and logs to one
+   validation split, AdamW with the backbone at 0.1× lr, EfficientNet-Lite0 at 128²,
+   metrics SR and NSR, no plots; round ``r`` uses seed ``--seeds[r]`` on both sides (default
+   0, 1, 2, ...: the wall ratio of a round compares one seed, and SR@5 over the rounds says
+   whether the two programs agree within seed noise). Each vpcframe run gets an empty cache
+   and output folder (it decodes the images and computes features like the script does) and logs to one
    shared SQLite MLflow store under ``--work``, created before the first round (a user's
    ``outputs/mlflow.db`` exists after the first run; creating it costs ~6 s once).
 3. Records wall time and peak RSS of the whole process tree (``/proc`` polled every 0.1 s:
@@ -112,7 +114,12 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) / "vpcframe-e2e")
     ap.add_argument("--out", type=Path, default=REPO / "bench" / "end_to_end.md")
     ap.add_argument("--python", default=sys.executable)
+    ap.add_argument("--seeds", type=int, nargs="+", default=None,
+                    help="seed of each round (default: 0 .. rounds-1)")
     args = ap.parse_args()
+    args.seeds = args.seeds or list(range(args.rounds))
+    if len(args.seeds) != args.rounds:
+        raise SystemExit(f"--seeds: expected {args.rounds} seeds (one per round), got {len(args.seeds)}")
     args.work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     root = make_world(args.work, args.images)
@@ -128,6 +135,7 @@ def main() -> None:
     results: list[dict] = []
     load_before = os.getloadavg()
     for r in range(args.rounds):
+        seed = args.seeds[r]
         for strategy in args.strategies.split(","):
             order = ["peer", "vpcframe"] if r % 2 == 0 else ["vpcframe", "peer"]
             for who in order:
@@ -137,14 +145,14 @@ def main() -> None:
                 if who == "peer":
                     cmd = [args.python, str(REPO / "bench" / "peer_script.py"), "--root", str(root),
                            "--strategy", strategy, "--K", str(args.K), "--epochs", str(args.epochs),
-                           "--out", str(job / "result.json")]
+                           "--seed", str(seed), "--out", str(job / "result.json")]
                 else:
                     cmd = vpc_bin + [
                         "dataset=nclt", f"dataset.root={root}", f"dataset.train_date={TRAIN_DATE}",
                         f"dataset.test_date={TEST_DATE}", f"strategy={strategy}", f"strategy.K={args.K}",
                         f"trainer.max_epochs={args.epochs}", "data.batch_size=32", "data.augment=false",
                         "data.val_fraction=0", "model.optimizer=adamw", "model.backbone_lr_scale=0.1",
-                        "seed=0", "plots.enabled=false", "metrics=[sr,nsr]",
+                        f"seed={seed}", "plots.enabled=false", "metrics=[sr,nsr]",
                         "trainer.enable_progress_bar=false", f"paths.outputs={job}/outputs",
                         f"tracking.uri=sqlite:///{store}",
                         f"hydra.run.dir={job}/run",
@@ -162,13 +170,19 @@ def main() -> None:
                     stages = vpcframe_stages(text, wall)
                     metrics = json.loads(next((job / "run").glob("metrics.json")).read_text())
                     sr5 = metrics["test/sr_top5"]
-                row = {"round": r, "strategy": strategy, "who": who, "wall": wall, "rss_gib": rss,
-                       "sr5": sr5, "stages": stages}
+                row = {"round": r, "seed": seed, "strategy": strategy, "who": who, "wall": wall,
+                       "rss_gib": rss, "sr5": sr5, "stages": stages}
                 results.append(row)
                 print(json.dumps(row), flush=True)
     load_after = os.getloadavg()
     (args.work / "results.json").write_text(json.dumps(results, indent=1))
     write_report(args, results, load_before, load_after)
+
+
+def _mean_std(values: list[float]) -> str:
+    if len(values) < 2:
+        return f"{values[0]:.3f}"
+    return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
 
 
 def write_report(args, results, load_before, load_after) -> None:
@@ -177,35 +191,46 @@ def write_report(args, results, load_before, load_after) -> None:
         "",
         f"Synthetic campus written in the NCLT layout, {args.images} images per session, read "
         f"with `dataset=nclt`; K={args.K}, {args.epochs} epochs, batch 32, no augmentation, no "
-        "val split, AdamW (backbone 0.1× lr), seed 0, EfficientNet-Lite0 at 128², metrics SR "
-        f"and NSR, no plots; cold caches for both. {args.rounds} round(s), order alternating. "
+        "val split, AdamW (backbone 0.1× lr), EfficientNet-Lite0 at 128², metrics SR "
+        f"and NSR, no plots; cold caches for both. {args.rounds} round(s), order alternating, "
+        f"seeds {' '.join(map(str, args.seeds))} (one a round, the same on both sides). "
         f"Load average before/after: {load_before[0]:.1f} / {load_after[0]:.1f} (2 cores).",
         "",
-        "| strategy | round | script wall s | vpcframe wall s | wall ratio | script peak RSS GiB "
+        "| strategy | round | seed | script wall s | vpcframe wall s | wall ratio | script peak RSS GiB "
         "| vpcframe peak RSS GiB | RSS ratio | script SR@5 | vpcframe SR@5 |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    summary = []
+    summary, quality = [], []
     for strategy in args.strategies.split(","):
-        walls, rsss = [], []
+        walls, rsss, sr_peer, sr_vpc = [], [], [], []
         for r in range(args.rounds):
             p, v = (next(x for x in results if x["strategy"] == strategy and x["round"] == r
                          and x["who"] == who) for who in ("peer", "vpcframe"))
             walls.append(v["wall"] / p["wall"])
             rsss.append(v["rss_gib"] / p["rss_gib"])
-            lines.append(f"| {strategy} | {r} | {p['wall']:.0f} | {v['wall']:.0f} | {walls[-1]:.2f} | "
+            sr_peer.append(p["sr5"])
+            sr_vpc.append(v["sr5"])
+            lines.append(f"| {strategy} | {r} | {p.get('seed', 0)} | {p['wall']:.0f} | {v['wall']:.0f} | "
+                         f"{walls[-1]:.2f} | "
                          f"{p['rss_gib']:.2f} | {v['rss_gib']:.2f} | {rsss[-1]:.2f} | "
                          f"{p['sr5']:.3f} | {v['sr5']:.3f} |")
         summary.append(f"| {strategy} | {statistics.median(walls):.2f} | {statistics.median(rsss):.2f} |")
+        quality.append(f"| {strategy} | {_mean_std(sr_peer)} | {_mean_std(sr_vpc)} | "
+                       f"{statistics.mean(sr_vpc) - statistics.mean(sr_peer):+.3f} |")
     lines += ["", "Median ratios (vpcframe / script; targets ≤ 1.10 wall, ≤ 1.20 RSS):", "",
               "| strategy | wall | peak RSS |", "|---|---|---|", *summary, "",
+              "SR@5 over the rounds' seeds (mean ± sample std; the programs draw different random "
+              "streams, so only the spread over seeds says whether a difference is noise):", "",
+              "| strategy | script SR@5 | vpcframe SR@5 | difference |", "|---|---|---|---|",
+              *quality, "",
               "Per-stage seconds (round 0):", ""]
     for x in results:
         if x["round"] == 0:
             st = ", ".join(f"{k} {v:.0f}" for k, v in x["stages"].items())
             lines.append(f"* {x['strategy']}, {x['who']}: {st}")
     lines += ["", f"Command: `python bench/bench_end_to_end.py --images {args.images} --rounds "
-              f"{args.rounds} --epochs {args.epochs} --strategies {args.strategies}`"]
+              f"{args.rounds} --epochs {args.epochs} --strategies {args.strategies} "
+              f"--seeds {' '.join(map(str, args.seeds))}`"]
     text = "\n".join(lines) + "\n"
     print(text)
     args.out.write_text(text)

@@ -20,9 +20,10 @@ prefix             layer
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionExtractor
+from vpcframe.extractors.network import NetworkExtractor, NetworkSpec
+from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionWeights
 from vpcframe.validation import check_bool
 
 if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
@@ -50,46 +51,37 @@ class AlexNetConfig(TorchvisionConfig):
         check_bool("extractor.fc6_relu", self.fc6_relu)
 
 
-class AlexNetExtractor(TorchvisionExtractor):
+def _architecture(config: AlexNetConfig) -> nn.Module:
+    from torchvision.models import alexnet
+
+    return alexnet(weights=None)
+
+
+def _trunk(full: nn.Module, config: AlexNetConfig, descriptor: bool) -> nn.Module:
+    """The descriptor model: ``(B, 3, S, S)`` → ``(B, 4096)`` fc6 activations (after the ReLU
+    unless ``fc6_relu=false``); the backbone: an :class:`~vpcframe.extractors.alexnet_trunk.AlexNetTrunk`
+    conv1..fc7 + ReLU, with torchvision's dropouts before fc6 and fc7."""
+    from vpcframe.extractors.alexnet_trunk import AlexNetTrunk
+
+    # classifier[0] is dropout (identity in eval), [1] fc6, [2] its ReLU, [3] dropout, [4] fc7,
+    # [5] its ReLU, [6] fc8.
+    end = (3 if config.fc6_relu else 2) if descriptor else 6
+    return AlexNetTrunk(full.features, full.avgpool, full.classifier[:end])
+
+
+class AlexNetExtractor(NetworkExtractor):
     """``alexnet``: descriptor = fc6 (4096-d, after ReLU unless ``fc6_relu=false``); backbone =
     conv1..fc7 with ReLU and dropout (F = 4096), as the paper fine-tunes it with a new head."""
 
     config_class: ClassVar[type[AlexNetConfig]] = AlexNetConfig
-    imagenet_weights_name: ClassVar[str] = "AlexNet_Weights.IMAGENET1K_V1"
-    head_prefixes: ClassVar[tuple[str, ...]] = ("classifier.6.",)
-
-    config: AlexNetConfig
-
-    @property
-    def descriptor_dim(self) -> int:
-        return FC6_DIM
-
-    def descriptor_options(self) -> dict[str, Any]:
-        return {"layer": "fc6", "relu": self.config.fc6_relu}
-
-    def layer_groups(self) -> list[str]:
-        return ["features.0.", "features.3.", "features.6.", "features.8.", "features.10.",
-                "classifier.1.", "classifier.4."]
-
-    def _architecture(self) -> nn.Module:
-        from torchvision.models import alexnet
-
-        return alexnet(weights=None)
-
-    def build_descriptor_model(self) -> nn.Module:
-        """``(B, 3, S, S)`` → ``(B, 4096)`` fc6 activations, eval mode (dropout off)."""
-        from vpcframe.extractors.alexnet_trunk import AlexNetTrunk
-
-        full = self.build_full_model()
-        # classifier[0] is dropout (identity in eval), [1] fc6, [2] its ReLU.
-        end = 3 if self.config.fc6_relu else 2
-        model = AlexNetTrunk(full.features, full.avgpool, full.classifier[:end])
-        return model.eval()
-
-    def build_backbone(self) -> tuple[nn.Module, int]:
-        """A fresh ``(alexnet_trunk.AlexNetTrunk, 4096)``: conv1..fc7 + ReLU (with torchvision's dropouts
-        before fc6 and fc7), in training mode."""
-        from vpcframe.extractors.alexnet_trunk import AlexNetTrunk
-
-        full = self.build_full_model()
-        return AlexNetTrunk(full.features, full.avgpool, full.classifier[:6]), FC7_DIM
+    network: ClassVar[NetworkSpec] = NetworkSpec(
+        architecture=_architecture,
+        imagenet=TorchvisionWeights("AlexNet_Weights.IMAGENET1K_V1"),
+        head="classifier.6",
+        descriptor_dim=FC6_DIM,
+        feature_dim=FC7_DIM,
+        layer_groups=("features.0.", "features.3.", "features.6.", "features.8.", "features.10.",
+                      "classifier.1.", "classifier.4."),
+        descriptor_options=lambda config: {"layer": "fc6", "relu": config.fc6_relu},
+        trunk=_trunk,
+    )

@@ -1,15 +1,18 @@
-"""What the built-in extractors share: the weights fields' validation, preprocessing, seeded
-construction, weights bookkeeping and the fingerprint that keys the feature cache.
+"""What the built-in extractors share: the weights fields' validation, the construction checks,
+preprocessing, seeded construction and the fingerprint that keys the feature cache.
 
-Subclasses provide the architecture-specific parts: :meth:`BaseExtractor.descriptor_options`,
-:meth:`BaseExtractor.weights_identity`, :meth:`BaseExtractor.layer_groups` and the two builders
-of the :class:`~vpcframe.plugins.contracts.Extractor` contract.
+:class:`BaseExtractor` is the common implementation for an extractor without a network of its
+own (``colorhist``, or a plugin's); its subclasses provide :meth:`BaseExtractor.descriptor_options`,
+:meth:`BaseExtractor.weights_identity`, :meth:`BaseExtractor.layer_groups` and the two builders of
+the :class:`~vpcframe.plugins.contracts.Extractor` contract. The CNN extractors are
+:class:`~vpcframe.extractors.network.NetworkExtractor` (described by a ``NetworkSpec``), which
+use the same :func:`check_construction` and :func:`descriptor_fingerprint`.
 """
 
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -91,6 +94,48 @@ def seeded_init(seed: int) -> Iterator[None]:
         yield
 
 
+def check_construction(extractor: Extractor, config: ExtractorConfig) -> None:
+    """The checks of an extractor's constructor: ``config`` is an instance of the extractor's
+    ``config_class`` (:class:`TypeError` otherwise), and with ``weights=path`` the file exists
+    (:class:`FileNotFoundError` naming ``extractor.weights_path`` otherwise)."""
+    config_class = type(extractor).config_class
+    if not isinstance(config, config_class):
+        raise TypeError(
+            f"{type(extractor).__name__} needs a {config_class.__name__}, got {type(config).__name__}"
+        )
+    if config.weights == "path":
+        path = Path(str(config.weights_path)).expanduser()
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"extractor.weights_path: no weights file at {str(path)!r} "
+                "(extractor.weights=path needs a state dict saved with torch.save)"
+            )
+
+
+def descriptor_fingerprint(extractor: Extractor, weights: dict[str, Any], descriptor: dict[str, Any],
+                           mean: Sequence[float], std: Sequence[float]) -> dict[str, Any]:
+    """The feature-cache key of ``extractor``: its class, :data:`DESCRIPTOR_CODE_VERSION`, the
+    descriptor length, ``weights`` (the identity of the weights), its preprocessing (input size,
+    ``mean``/``std`` of :func:`normalize_images`, :data:`RESIZE_MODE`) and ``descriptor`` (the
+    options that change the descriptor values)."""
+    # The class, not the entry-point name, identifies the code: an extractor built by hand
+    # and one built by the registry share cache entries.
+    cls = type(extractor)
+    return {
+        "class": f"{cls.__module__}.{cls.__qualname__}",
+        "code_version": DESCRIPTOR_CODE_VERSION,
+        "descriptor_dim": extractor.descriptor_dim,
+        "weights": weights,
+        "preprocess": {
+            "size": extractor.input_size,
+            "mean": list(mean),
+            "std": list(std),
+            "resize": RESIZE_MODE,
+        },
+        "descriptor": descriptor,
+    }
+
+
 class BaseExtractor(Extractor):
     """Common implementation of the :class:`Extractor` contract.
 
@@ -103,18 +148,8 @@ class BaseExtractor(Extractor):
     std: ClassVar[tuple[float, float, float]] = IMAGENET_STD
 
     def __init__(self, config: ExtractorConfig) -> None:
-        if not isinstance(config, self.config_class):
-            raise TypeError(
-                f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}"
-            )
+        check_construction(self, config)
         super().__init__(config)
-        if config.weights == "path":
-            path = Path(str(config.weights_path)).expanduser()
-            if not path.is_file():
-                raise FileNotFoundError(
-                    f"extractor.weights_path: no weights file at {str(path)!r} "
-                    "(extractor.weights=path needs a state dict saved with torch.save)"
-                )
 
     # -- identity -----------------------------------------------------------------------------
     @property
@@ -132,21 +167,8 @@ class BaseExtractor(Extractor):
 
     def fingerprint(self) -> dict[str, Any]:
         """Identity of weights, preprocessing and descriptor options (the feature-cache key)."""
-        # The class, not the entry-point name, identifies the code: an extractor built by hand
-        # and one built by the registry share cache entries.
-        return {
-            "class": f"{type(self).__module__}.{type(self).__qualname__}",
-            "code_version": DESCRIPTOR_CODE_VERSION,
-            "descriptor_dim": self.descriptor_dim,
-            "weights": self.weights_identity(),
-            "preprocess": {
-                "size": self.input_size,
-                "mean": list(self.mean),
-                "std": list(self.std),
-                "resize": RESIZE_MODE,
-            },
-            "descriptor": self.descriptor_options(),
-        }
+        return descriptor_fingerprint(self, self.weights_identity(), self.descriptor_options(),
+                                      self.mean, self.std)
 
     # -- tensors ------------------------------------------------------------------------------
     def preprocess(self, images: Any) -> torch.Tensor:
@@ -166,9 +188,3 @@ class BaseExtractor(Extractor):
         """Resolve the weights now (read, or download when allowed), so that a missing file
         fails before any long work. Raises the errors of :mod:`vpcframe.extractors.weights`."""
 
-    def __getstate__(self) -> dict[str, Any]:
-        # Loaded state dicts are a cache: do not ship them to spawned processes.
-        state = dict(self.__dict__)
-        if "_state_memo" in state:
-            state["_state_memo"] = None
-        return state

@@ -19,12 +19,15 @@ prefix          stage
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionExtractor
+from vpcframe.extractors.network import NetworkExtractor, NetworkSpec
+from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionWeights
 
 if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
     from torch import nn
+
+LAYER_GROUPS = ("conv1.", "bn1.", "layer1.", "layer2.", "layer3.", "layer4.")
 
 
 @dataclass
@@ -36,58 +39,36 @@ class ResNetConfig(TorchvisionConfig):
     image_size: int = 224
 
 
-class _ResNetExtractor(TorchvisionExtractor):
-    """Common part of the ResNet extractors; subclasses set the depth and its dimensions."""
+def resnet_spec(arch: str, pooled_dim: int, weights: str) -> NetworkSpec:
+    """The torchvision ResNet ``arch`` (``resnet18``, ``resnet50``) whose pooled penultimate
+    layer is ``pooled_dim`` wide, with the ImageNet weights ``weights``: descriptor model and
+    backbone are both the network without ``fc``, so D = F = ``pooled_dim``."""
 
-    config_class: ClassVar[type[ResNetConfig]] = ResNetConfig
-    head_prefixes: ClassVar[tuple[str, ...]] = ("fc.",)
-    #: torchvision builder name (``resnet18``, ``resnet50``).
-    arch: ClassVar[str] = ""
-    #: Width of the pooled penultimate layer.
-    pooled_dim: ClassVar[int] = 0
-
-    @property
-    def descriptor_dim(self) -> int:
-        return self.pooled_dim
-
-    def descriptor_options(self) -> dict[str, Any]:
-        return {"layer": "avgpool"}
-
-    def layer_groups(self) -> list[str]:
-        return ["conv1.", "bn1.", "layer1.", "layer2.", "layer3.", "layer4."]
-
-    def _architecture(self) -> nn.Module:
+    def architecture(config: ResNetConfig) -> nn.Module:
         import torchvision.models as tvm
 
-        return getattr(tvm, self.arch)(weights=None)
+        return getattr(tvm, arch)(weights=None)
 
-    def _trunk(self) -> nn.Module:
-        from torch import nn
-
-        model = self.build_full_model()
-        model.fc = nn.Identity()
-        return model
-
-    def build_descriptor_model(self) -> nn.Module:
-        """``(B, 3, S, S)`` → ``(B, D)`` pooled ``layer4`` activations, eval mode."""
-        return self._trunk().eval()
-
-    def build_backbone(self) -> tuple[nn.Module, int]:
-        """A fresh ``(resnet without fc, D)`` in training mode."""
-        return self._trunk(), self.pooled_dim
+    return NetworkSpec(
+        architecture=architecture,
+        imagenet=TorchvisionWeights(weights),
+        head="fc",
+        descriptor_dim=pooled_dim,
+        feature_dim=pooled_dim,
+        layer_groups=LAYER_GROUPS,
+        descriptor_options=lambda config: {"layer": "avgpool"},
+    )
 
 
-class ResNet18Extractor(_ResNetExtractor):
+class ResNet18Extractor(NetworkExtractor):
     """``resnet18``: 512-d descriptors and backbone features."""
 
-    arch: ClassVar[str] = "resnet18"
-    pooled_dim: ClassVar[int] = 512
-    imagenet_weights_name: ClassVar[str] = "ResNet18_Weights.IMAGENET1K_V1"
+    config_class: ClassVar[type[ResNetConfig]] = ResNetConfig
+    network: ClassVar[NetworkSpec] = resnet_spec("resnet18", 512, "ResNet18_Weights.IMAGENET1K_V1")
 
 
-class ResNet50Extractor(_ResNetExtractor):
+class ResNet50Extractor(NetworkExtractor):
     """``resnet50``: 2048-d descriptors and backbone features (torchvision's V2 weights)."""
 
-    arch: ClassVar[str] = "resnet50"
-    pooled_dim: ClassVar[int] = 2048
-    imagenet_weights_name: ClassVar[str] = "ResNet50_Weights.IMAGENET1K_V2"
+    config_class: ClassVar[type[ResNetConfig]] = ResNetConfig
+    network: ClassVar[NetworkSpec] = resnet_spec("resnet50", 2048, "ResNet50_Weights.IMAGENET1K_V2")

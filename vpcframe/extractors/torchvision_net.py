@@ -1,4 +1,5 @@
-"""Extractors built on torchvision classification models (AlexNet, ResNet).
+"""What the torchvision networks (AlexNet, ResNet) share: the ``download`` option and their
+ImageNet weights, a torchvision ``WeightsEnum`` member.
 
 ``weights=imagenet`` uses the torchvision weights API: the file is read from the torch hub cache
 (``$TORCH_HOME/hub/checkpoints/<file>``) and downloaded there only when absent and
@@ -9,10 +10,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any
 
 from vpcframe.extractors.base import NetworkExtractorConfig
-from vpcframe.extractors.network import NetworkExtractor
 from vpcframe.extractors.weights import torchvision_file_name, torchvision_state_dict
 from vpcframe.validation import check_bool
 
@@ -37,26 +37,31 @@ class TorchvisionConfig(NetworkExtractorConfig):
         check_bool("extractor.download", self.download)
 
 
-class TorchvisionExtractor(NetworkExtractor):
-    """A :class:`NetworkExtractor` whose ImageNet weights are a torchvision ``WeightsEnum``."""
+@dataclass(frozen=True)
+class TorchvisionWeights:
+    """The ImageNet weights of a torchvision model (a
+    :class:`~vpcframe.extractors.network.ImageNetWeights`).
 
-    config_class: ClassVar[type[TorchvisionConfig]] = TorchvisionConfig
-    #: Dotted name of the torchvision weights member, e.g. ``"AlexNet_Weights.IMAGENET1K_V1"``.
-    imagenet_weights_name: ClassVar[str] = ""
+    Attributes:
+        name: dotted name of the torchvision weights member, e.g. ``"AlexNet_Weights.IMAGENET1K_V1"``.
+    """
 
-    def imagenet_weights(self) -> Any:
-        """The torchvision ``WeightsEnum`` member used for ``weights=imagenet``."""
+    name: str
+
+    def member(self) -> Any:
+        """The torchvision ``WeightsEnum`` member."""
         import torchvision.models as tvm
 
-        enum_name, member = self.imagenet_weights_name.split(".")
+        enum_name, member = self.name.split(".")
         return getattr(getattr(tvm, enum_name), member)
 
-    def _imagenet_state(self) -> dict[str, torch.Tensor]:
-        return torchvision_state_dict(self.imagenet_weights(), download=self.config.download)
+    def state(self, config: TorchvisionConfig) -> dict[str, torch.Tensor]:
+        """The state dict, from the torch hub cache or downloaded if ``config.download``."""
+        return torchvision_state_dict(self.member(), download=config.download)
 
-    def _imagenet_identity(self) -> dict[str, Any]:
+    def identity(self) -> dict[str, Any]:
         return {
             "provider": "torchvision",
-            "weights": self.imagenet_weights_name,
-            "file": torchvision_file_name(self.imagenet_weights()),
+            "weights": self.name,
+            "file": torchvision_file_name(self.member()),
         }

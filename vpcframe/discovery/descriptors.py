@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from vpcframe.features.cache import cache_key, compute_descriptors, entry_paths
+from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import Extractor
 from vpcframe.types import Session
 
@@ -57,7 +58,8 @@ class FineTunedBackbone(Extractor):
     def __init__(self, base: Extractor, state: dict[str, torch.Tensor]) -> None:
         super().__init__(base.config)
         self.base = base
-        backbone, dim = base.build_backbone()
+        with plugin_call(base, "build_backbone()"):
+            backbone, dim = base.build_backbone()
         backbone.load_state_dict(state)
         self._backbone = backbone.eval()
         self._dim = int(dim)

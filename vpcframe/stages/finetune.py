@@ -12,6 +12,7 @@ import torch
 from pytorch_lightning.callbacks import ModelCheckpoint
 
 from vpcframe.config.schema import DataConfig, ModelConfig, TrainerConfig
+from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import Extractor
 from vpcframe.training import checkpoints
 from vpcframe.training.data import PlaceDataModule
@@ -30,7 +31,10 @@ class FitResult:
 
 def build_classifier(extractor: Extractor, n_classes: int, model_cfg: ModelConfig,
                      augment: bool) -> PlaceClassifier:
-    backbone, feature_dim = extractor.build_backbone()
+    """``extractor``'s fresh backbone with a new ``n_classes``-way head; an exception from the
+    plugin's ``build_backbone`` is a :class:`~vpcframe.plugins.calls.PluginCallError`."""
+    with plugin_call(extractor, "build_backbone()"):
+        backbone, feature_dim = extractor.build_backbone()
     return PlaceClassifier(backbone, feature_dim, n_classes, extractor.preprocess, model_cfg,
                            augment=augment)
 

@@ -61,8 +61,10 @@ def test_manifest_describes_the_entry(tmp_path, counter, session_factory):
     assert npy.parent == tmp_path / "features" and npy.is_file()
     meta = json.loads(manifest.read_text())
     assert meta["key"] == key and meta["inputs"] == json.loads(json.dumps(inputs))
+    assert meta["kind"] == "features" and meta["version"] == 2
     assert meta["shape"] == [6, 128] and meta["dtype"] == "float32" and meta["nbytes"] == features.nbytes
-    assert len(meta["sha256"]) == 64 and meta["session_name"] == "day1"
+    assert meta["files"][npy.name]["size"] == npy.stat().st_size
+    assert len(meta["files"][npy.name]["sha256"]) == 64 and meta["session_name"] == "day1"
     assert meta["vpcframe_version"] and meta["created"]
     assert inputs["session"]["fingerprint"] == session.fingerprint
 

@@ -107,10 +107,11 @@ def test_feature_cache_write_killed_is_recomputed(tmp_path):
         import numpy as np
         from pathlib import Path
         from vpcframe.extractors.colorhist import ColorHistConfig, ColorHistExtractor
+        from vpcframe import storage
         from vpcframe.features import cache as fc
         from vpcframe.types import Poses, Session
 
-        real, calls = fc._atomic_write, []
+        real, calls = storage.atomic_write, []
         def dying(path, write):
             calls.append(path)
             if len(calls) == 1:  # the data file lands; the manifest is cut half-way
@@ -119,7 +120,7 @@ def test_feature_cache_write_killed_is_recomputed(tmp_path):
                 f.write(b'{{"key": "half')
                 f.flush()
                 time.sleep(600)
-        fc._atomic_write = dying
+        storage.atomic_write = dying
         rng = np.random.default_rng(0)
         n = 400
         images = rng.integers(0, 256, size=(n, 16, 16, 3), dtype=np.uint8)

@@ -4,9 +4,8 @@ An entry is ``cache_dir/features/<key>.npy`` (the ``(N, D)`` float32 array) plus
 ``<key>.json`` (its manifest). ``key`` is a hash of the *key inputs*: the session's content
 (``session.fingerprint`` and image shape) and the extractor's fingerprint (weights,
 preprocessing, descriptor options). So a sweep over strategies and K computes each session's
-descriptors once, including when its jobs run in parallel processes: computing holds a file
-lock per key, and files are written to a temporary name and moved in place (``os.replace``),
-so a reader never sees half a file.
+descriptors once, including when its jobs run in parallel processes. Keys, locking, atomic
+writes and the manifest are those of the one cache primitive, :mod:`vpcframe.storage`.
 
 Computing and reading give the same result *and leave the same global random state*:
 extraction runs inside :func:`isolated_global_rng` (iterating a DataLoader draws a seed from
@@ -14,29 +13,24 @@ torch's global generator), so the stages after it (head initialisation, augmenta
 depend on whether the descriptors came from the cache.
 
 An entry whose array cannot be read or disagrees with its manifest (shape, dtype, size, SHA-256
-of the data, key inputs) is recomputed, with a :class:`FeatureCacheWarning`.
+of the file, key inputs) is recomputed, with a :class:`FeatureCacheWarning`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import datetime as dt
-import hashlib
-import json
 import logging
-import os
 import random
 import time
-import uuid
 import warnings
 from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
 import torch
-from filelock import FileLock
 
-from vpcframe import __version__
+from vpcframe import __version__, storage
 from vpcframe.features.batching import check_batching
 from vpcframe.features.extract import extract_descriptors
 from vpcframe.plugins.contracts import Extractor
@@ -44,8 +38,9 @@ from vpcframe.types import Session
 
 log = logging.getLogger(__name__)
 
-#: Version of the entry layout; part of the key.
-CACHE_FORMAT = 1
+#: Version of the entry layout; part of the key (2: the manifest of :mod:`vpcframe.storage`).
+CACHE_FORMAT = 2
+MANIFEST_KIND = "features"
 FEATURES_SUBDIR = "features"
 
 
@@ -66,18 +61,10 @@ def key_inputs(extractor: Extractor, session: Session) -> dict[str, Any]:
     }
 
 
-def _canonical_json(obj: Any, what: str) -> str:
-    try:
-        return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{what} must be JSON-able (str, numbers, lists, dicts): {exc}") from None
-
-
 def cache_key(extractor: Extractor, session: Session) -> tuple[str, dict[str, Any]]:
     """``(key, key_inputs)``: the key is the first 32 hex digits of the inputs' SHA-256."""
     inputs = key_inputs(extractor, session)
-    text = _canonical_json(inputs, f"{type(extractor).__name__}.fingerprint()")
-    return hashlib.sha256(text.encode()).hexdigest()[:32], inputs
+    return storage.content_key(inputs, f"{type(extractor).__name__}.fingerprint()")[:32], inputs
 
 
 def entry_paths(cache_dir: Path, key: str) -> tuple[Path, Path, Path]:
@@ -86,38 +73,23 @@ def entry_paths(cache_dir: Path, key: str) -> tuple[Path, Path, Path]:
     return folder / f"{key}.npy", folder / f"{key}.json", folder / f"{key}.lock"
 
 
-def _sha256_array(array: np.ndarray) -> str:
-    return hashlib.sha256(np.ascontiguousarray(array).reshape(-1).view(np.uint8)).hexdigest()
-
-
-def _read_entry(
-    npy: Path, manifest: Path, inputs: dict[str, Any], shape: tuple[int, int]
-) -> tuple[np.ndarray | None, str | None]:
-    """``(array, None)`` for a valid entry, ``(None, None)`` when there is none, and
-    ``(None, problem)`` when one exists but is broken."""
-    if not npy.exists() and not manifest.exists():
-        return None, None
-    if not manifest.exists():
-        return None, f"{npy.name} has no manifest"
-    if not npy.exists():
-        return None, f"{manifest.name} has no data file"
-    try:
-        meta = json.loads(manifest.read_text())
-    except (OSError, ValueError) as exc:
-        return None, f"manifest {manifest.name} is unreadable ({exc})"
+def _read_entry(npy: Path, manifest: Path, key: str, inputs: dict[str, Any],
+                shape: tuple[int, int]) -> np.ndarray | None:
+    """The entry's array, ``None`` when there is none; raises
+    :class:`~vpcframe.storage.BrokenEntry` when one exists but is broken."""
+    meta = storage.check_manifest(manifest, kind=MANIFEST_KIND, version=CACHE_FORMAT, key=key,
+                                  inputs=inputs, data=[npy])
+    if meta is None:
+        return None
+    if npy.name not in meta["files"]:
+        raise storage.BrokenEntry(f"manifest {manifest.name} does not list {npy.name}")
     try:
         array = np.load(npy, allow_pickle=False)
     except (OSError, ValueError, EOFError) as exc:
-        return None, f"{npy.name} is unreadable or truncated ({exc})"
-    if meta.get("inputs") != json.loads(_canonical_json(inputs, "key inputs")):
-        return None, "manifest key inputs differ from the request"
+        raise storage.BrokenEntry(f"{npy.name} is unreadable or truncated ({exc})") from None
     if array.dtype != np.float32 or array.shape != shape:
-        return None, f"{npy.name} holds {array.shape} {array.dtype}, expected {shape} float32"
-    if meta.get("shape") != list(shape) or meta.get("nbytes") != array.nbytes:
-        return None, f"{npy.name} does not match the shape/size in its manifest"
-    if meta.get("sha256") != _sha256_array(array):
-        return None, f"{npy.name} content does not match its manifest's SHA-256"
-    return array, None
+        raise storage.BrokenEntry(f"{npy.name} holds {array.shape} {array.dtype}, expected {shape} float32")
+    return array
 
 
 @contextlib.contextmanager
@@ -133,37 +105,17 @@ def isolated_global_rng() -> Iterator[None]:
             random.setstate(py_state)
 
 
-def _atomic_write(path: Path, write: Any) -> None:
-    """Write ``path`` through a temporary file in the same folder, fsync, then ``os.replace``."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def _write_entry(npy: Path, manifest: Path, key: str, inputs: dict[str, Any],
                  session: Session, array: np.ndarray, seconds: float) -> None:
-    meta = {
-        "key": key,
-        "inputs": inputs,
-        "session_name": session.name,
-        "shape": list(array.shape),
-        "dtype": str(array.dtype),
-        "nbytes": int(array.nbytes),
-        "sha256": _sha256_array(array),
-        "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-        "compute_seconds": round(seconds, 3),
-        "vpcframe_version": __version__,
-    }
-    # Data first, manifest second: an entry is valid only once both agree.
-    _atomic_write(npy, lambda f: np.save(f, array, allow_pickle=False))
-    _atomic_write(manifest, lambda f: f.write(json.dumps(meta, indent=2, sort_keys=True).encode()))
+    # Data first, manifest second: the manifest commits the entry.
+    storage.atomic_write(npy, lambda f: np.save(f, array, allow_pickle=False))
+    storage.write_manifest(
+        manifest, kind=MANIFEST_KIND, version=CACHE_FORMAT, key=key, inputs=inputs, files=[npy],
+        session_name=session.name, shape=list(array.shape), dtype=str(array.dtype),
+        nbytes=int(array.nbytes),
+        created=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        compute_seconds=round(seconds, 3), vpcframe_version=__version__,
+    )
 
 
 def compute_descriptors(
@@ -199,23 +151,26 @@ def compute_descriptors(
 
     label = getattr(extractor.config, "name", "") or type(extractor).__name__
 
-    array, _ = _read_entry(npy, manifest, inputs, shape)  # fast path, no lock
-    if array is not None:
-        log.info("%s features of %s read from cache %s", label, session.name, npy)
+    looks: list[int] = []
+
+    def load() -> np.ndarray | None:  # called once without the lock, then once under it
+        looks.append(1)
+        array = _read_entry(npy, manifest, key, inputs, shape)
+        if array is not None and len(looks) == 1:
+            log.info("%s features of %s read from cache %s", label, session.name, npy)
+        elif array is not None:
+            log.info("features of %s read from cache %s (computed by another process)",
+                     session.name, npy)
         return array
 
-    npy.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(str(lock_path)):
-        array, problem = _read_entry(npy, manifest, inputs, shape)  # another process may have finished
-        if array is not None:
-            log.info("features of %s read from cache %s (computed by another process)", session.name, npy)
-            return array
-        if problem is not None:
-            warnings.warn(
-                f"feature cache entry {npy.parent / key}.* is broken ({problem}); recomputing it",
-                FeatureCacheWarning,
-                stacklevel=2,
-            )
+    def broken(problem: str) -> None:
+        warnings.warn(
+            f"feature cache entry {npy.parent / key}.* is broken ({problem}); recomputing it",
+            FeatureCacheWarning,
+            stacklevel=4,
+        )
+
+    def create() -> np.ndarray:
         log.info("computing %s features of %s (%d images)", label, session.name, shape[0])
         t0 = time.perf_counter()
         with isolated_global_rng():
@@ -225,4 +180,6 @@ def compute_descriptors(
                 desc=f"{label} features {session.name}",
             )
         _write_entry(npy, manifest, key, inputs, session, array, time.perf_counter() - t0)
-    return array
+        return array
+
+    return storage.get_or_create(lock_path, load, create, on_broken=broken)

@@ -139,6 +139,26 @@ def test_array_without_sidecar_is_not_trusted(pngs, tmp_path, count_decodes):
     assert len(count_decodes) == 6
 
 
+def test_truncated_cache_file_is_rebuilt_and_leftovers_removed(pngs, tmp_path, count_decodes):
+    first = _build(pngs, tmp_path)
+    good = np.array(first.images)
+    size = first.path.stat().st_size
+    with open(first.path, "r+b") as f:  # cut as by a crash while copying the cache
+        f.truncate(size // 2)
+    leftover = first.path.with_name(f".{first.path.stem}.999.deadbeef.tmp.npy")  # a killed builder's
+    leftover.write_bytes(b"half")
+    count_decodes.clear()
+    again = _build(pngs, tmp_path)
+    assert len(count_decodes) == 6 and again.n_decoded == 6
+    np.testing.assert_array_equal(np.asarray(again.images), good)
+    assert again.path.stat().st_size == size and not leftover.exists()
+    # Served as a read-only memory map of the cache file (no second copy in memory).
+    served = _build(pngs, tmp_path)
+    assert isinstance(served.images, np.memmap) and Path(served.images.filename) == served.path
+    manifest = json.loads(served.path.with_suffix(".json").read_text())
+    assert manifest["kind"] == "images" and manifest["files"][served.path.name]["size"] == size
+
+
 def test_concurrent_builders_decode_once(pngs, tmp_path, count_decodes):
     results, errors = [], []
 

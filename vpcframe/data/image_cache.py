@@ -1,9 +1,9 @@
 """Decode-once image cache: a list of image files → one read-only ``(K, S, S, 3)`` uint8 memmap.
 
-The cache file is ``<cache_dir>/images/<label>-<key[:20]>.npy`` with a JSON sidecar
-(``.json``) that records which sources decoded and which did not, and the SHA-256 of the
-array's bytes (checked on every open: a zeroed, truncated or otherwise damaged entry is rebuilt,
-never used). The key is the SHA-256 of
+The cache file is ``<cache_dir>/images/<label>-s<size>-<key[:20]>.npy`` with a JSON manifest
+(``.json``) that records which sources decoded and which did not, and the size and SHA-256 of
+the ``.npy`` file (checked on every open: a zeroed, truncated or otherwise damaged entry is
+rebuilt, never used). The key is the SHA-256 of the canonical JSON of
 
 * every source file's *content identity*, in order: its path relative to the sources' common
   folder, its size, and the SHA-256 of its first and last 4 KiB (see
@@ -14,10 +14,11 @@ so editing, adding, removing or reordering a file, or asking for another size, b
 cache, while moving or copying the dataset folder (absolute paths and modification times
 change, content does not) reuses it without decoding a single image.
 
-Writing is atomic and safe across processes: the array is built in a temporary file next to the
-target, under a file lock (``<name>.lock``, via ``filelock``) so that parallel jobs (a Hydra
-sweep) build it once, then renamed into place; the sidecar is renamed last and acts as the
-commit marker. Readers open the array with ``mmap_mode="r"``.
+Keys, the file lock (``<name>.lock``: parallel jobs of a Hydra sweep build it once), the
+re-check under the lock, the atomic writes (temporary file next to the target, ``fsync``,
+rename) and the manifest (renamed last: the commit marker) are those of the one cache
+primitive, :mod:`vpcframe.storage`. The array is built in place in its temporary file and
+readers open it with ``mmap_mode="r"``: the images are held once, by the page cache.
 
 Undecodable sources follow ``on_bad_image``: ``"skip"`` leaves them out (logged with a warning
 and listed in :attr:`CachedImages.bad`), ``"error"`` raises
@@ -28,28 +29,28 @@ earlier under ``"skip"`` recorded it).
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 import os
 import re
-import uuid
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from filelock import FileLock
 from tqdm.auto import tqdm
 
+from vpcframe import storage
 from vpcframe.data import image_io
 from vpcframe.data.errors import BadImageError, MissingDataError
 from vpcframe.data.params import BAD_IMAGE_POLICIES
 
 log = logging.getLogger(__name__)
 
-#: Bumped when the on-disk format or the decoding changes meaning.
-CACHE_FORMAT = 2
+#: Bumped when the on-disk format or the decoding changes meaning (3: the manifest of
+#: :mod:`vpcframe.storage`).
+CACHE_FORMAT = 3
+MANIFEST_KIND = "images"
 #: Bytes read from each end of a source file for its content identity.
 IDENTITY_BYTES = 4096
 _CHUNK_ROWS = 256
@@ -114,23 +115,13 @@ def source_signature(sources: Sequence[Path]) -> list[tuple[str, int, str]]:
     return out
 
 
-def array_sha256(images: np.ndarray) -> str:
-    """Hex SHA-256 of the array's bytes in C order (read in chunks of rows)."""
-    digest = hashlib.sha256()
-    for start in range(0, len(images), _CHUNK_ROWS):
-        digest.update(np.ascontiguousarray(images[start:start + _CHUNK_ROWS]).reshape(-1).view(np.uint8))
-    return digest.hexdigest()
-
-
 def cache_key(sources: Sequence[Path], transform: image_io.ImageTransform) -> str:
     """The hex SHA-256 key of decoding ``sources`` with ``transform`` (stats every file)."""
-    payload = {
+    return storage.content_key({
         "format": CACHE_FORMAT,
         "transform": transform.cache_key(),
         "sources": source_signature(sources),
-    }
-    blob = json.dumps(payload, separators=(",", ":")).encode()
-    return hashlib.sha256(blob).hexdigest()
+    })
 
 
 def _safe_label(label: str) -> str:
@@ -174,36 +165,44 @@ def load_or_build(
     stem = f"{_safe_label(label)}-s{transform.image_size}-{key[:20]}"
     npy, meta_path = folder / f"{stem}.npy", folder / f"{stem}.json"
 
-    cached = _open_cached(npy, meta_path, key, transform, on_bad_image)
-    if cached is not None:
-        return cached
-    with FileLock(str(folder / f"{stem}.lock")):
-        cached = _open_cached(npy, meta_path, key, transform, on_bad_image)
-        if cached is not None:
-            return cached
-        return _build(sources, transform, npy, meta_path, key, label, on_bad_image,
+    inputs = _manifest_inputs(transform, len(sources))
+
+    def load() -> CachedImages | None:
+        return _open_cached(npy, meta_path, key, inputs, transform, on_bad_image)
+
+    def broken(problem: str) -> None:
+        log.warning("ignoring unusable image cache %s (%s); rebuilding it", npy, problem)
+
+    def create() -> CachedImages:
+        return _build(sources, transform, npy, meta_path, key, inputs, label, on_bad_image,
                       num_workers, progress)
 
+    return storage.get_or_create(folder / f"{stem}.lock", load, create, on_broken=broken)
 
-def _open_cached(
-    npy: Path, meta_path: Path, key: str, transform: image_io.ImageTransform, on_bad_image: str
-) -> CachedImages | None:
-    """The committed cache at ``npy``, or ``None`` if absent or unusable (then rebuilt)."""
-    if not meta_path.exists() or not npy.exists():
+
+def _manifest_inputs(transform: image_io.ImageTransform, n_sources: int) -> dict:
+    """The key inputs recorded in the manifest: the transform and the number of sources (each
+    source's identity is hashed into the key, too long a list to record)."""
+    return {"format": CACHE_FORMAT, "transform": transform.cache_key(), "n_sources": n_sources}
+
+
+def _open_cached(npy: Path, meta_path: Path, key: str, inputs: dict,
+                 transform: image_io.ImageTransform, on_bad_image: str) -> CachedImages | None:
+    """The committed cache at ``npy``, ``None`` if absent; raises
+    :class:`~vpcframe.storage.BrokenEntry` if unusable (then rebuilt)."""
+    meta = storage.check_manifest(meta_path, kind=MANIFEST_KIND, version=CACHE_FORMAT, key=key,
+                                  inputs=inputs, data=[npy])
+    if meta is None:
         return None
     try:
-        meta = json.loads(meta_path.read_text())
         images = np.load(npy, mmap_mode="r")
         kept = np.asarray(meta["kept"], dtype=np.int64)
-        size = transform.image_size
-        expected = (len(kept), size, size, 3)
-        if meta.get("key") != key or images.dtype != np.uint8 or images.shape != expected:
-            raise ValueError(f"shape {images.shape} {images.dtype} does not match its sidecar")
-        if meta.get("sha256") != array_sha256(images):
-            raise ValueError("its content does not match the SHA-256 in its sidecar")
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        log.warning("ignoring unusable image cache %s (%s); rebuilding it", npy, exc)
-        return None
+        raise storage.BrokenEntry(f"{type(exc).__name__}: {exc}") from None
+    size = transform.image_size
+    expected = (len(kept), size, size, 3)
+    if npy.name not in meta["files"] or images.dtype != np.uint8 or images.shape != expected:
+        raise storage.BrokenEntry(f"shape {images.shape} {images.dtype} does not match its manifest")
     bad = tuple(meta.get("bad", []))
     if bad and on_bad_image == "error":
         reason = (meta.get("bad_reasons") or ["undecodable"])[0]
@@ -233,17 +232,13 @@ def _decoded_in_order(
             yield from pool.map(_decode, chunk)
 
 
-def _tmp_name(target: Path) -> Path:
-    tag = f"{os.getpid()}.{uuid.uuid4().hex[:8]}"
-    return target.with_name(f".{target.stem}.{tag}.tmp{target.suffix}")
-
-
 def _build(
     sources: Sequence[Path],
     transform: image_io.ImageTransform,
     npy: Path,
     meta_path: Path,
     key: str,
+    inputs: dict,
     label: str,
     on_bad_image: str,
     num_workers: int | None,
@@ -256,7 +251,7 @@ def _build(
     bad: list[str] = []
     reasons: list[str] = []
     try:
-        tmp = _tmp_name(npy)
+        tmp = storage.temporary_path(npy)
         tmp_paths.append(tmp)
         shape = (max(n, 1), size, size, 3)
         rows = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
@@ -280,15 +275,10 @@ def _build(
             return CachedImages(empty, np.zeros(0, np.int64), tuple(bad), key, None, n_decoded=n)
         if len(kept) < n:
             tmp = _compact(tmp, len(kept), npy, tmp_paths)
-        checksum = array_sha256(np.load(tmp, mmap_mode="r"))
-        os.replace(tmp, npy)
-        meta = {"format": CACHE_FORMAT, "key": key, "label": label, "n_sources": n,
-                "transform": transform.cache_key(), "kept": kept, "bad": bad,
-                "bad_reasons": reasons, "sha256": checksum}
-        tmp_meta = _tmp_name(meta_path)
-        tmp_paths.append(tmp_meta)
-        tmp_meta.write_text(json.dumps(meta))
-        os.replace(tmp_meta, meta_path)
+        storage.publish(tmp, npy)
+        storage.write_manifest(meta_path, kind=MANIFEST_KIND, version=CACHE_FORMAT, key=key,
+                               inputs=inputs, files=[npy], label=label, kept=kept, bad=bad,
+                               bad_reasons=reasons)
     finally:
         for p in tmp_paths:
             p.unlink(missing_ok=True)
@@ -300,7 +290,7 @@ def _compact(tmp: Path, n_rows: int, target: Path, tmp_paths: list[Path]) -> Pat
     """Copy the first ``n_rows`` rows of the memmap at ``tmp`` into a new, exact-size
     temporary file next to ``target``; returns its path."""
     src = np.load(tmp, mmap_mode="r")
-    out_path = _tmp_name(target)
+    out_path = storage.temporary_path(target)
     tmp_paths.append(out_path)
     shape = (n_rows,) + src.shape[1:]
     out = np.lib.format.open_memmap(out_path, mode="w+", dtype=np.uint8, shape=shape)

@@ -134,7 +134,7 @@ def test_a_half_written_world_is_never_reused(tmp_path):
     root = G.ensure_world(params, tmp_path, progress=False)
     assert root == stale and G.is_complete(root)
     assert not (root / "leftover.txt").exists()
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporaries
 
 
 def test_a_failed_generation_leaves_nothing_behind(tmp_path, monkeypatch):
@@ -147,7 +147,7 @@ def test_a_failed_generation_leaves_nothing_behind(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="disk full"):
         G.ensure_world(params, tmp_path, progress=False)
     assert not (tmp_path / params.folder_name()).exists()
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporaries
 
 
 def test_parallel_callers_generate_once(tmp_path, monkeypatch):
@@ -170,3 +170,21 @@ def test_parallel_callers_generate_once(tmp_path, monkeypatch):
         t.join()
     assert len(calls) == 1
     assert len(roots) == 2 and roots[0] == roots[1] and G.is_complete(roots[0])
+
+
+def test_a_cut_file_makes_the_world_generated_again_identically(tmp_path):
+    params = _small(train_images=10, test_images=10)
+    root = G.ensure_world(params, tmp_path, progress=False)
+    manifest = json.loads((root / G.COMPLETE_MARKER).read_text())
+    assert manifest["kind"] == G.MANIFEST_KIND and manifest["key"] == params.key()
+    assert manifest["inputs"] == json.loads(json.dumps(params.key_inputs()))
+    victim = sorted(root.rglob("*.tiff"))[3]
+    good = victim.read_bytes()
+    assert manifest["files"][victim.relative_to(root).as_posix()] == {"size": len(good)}
+    with open(victim, "r+b") as f:  # a real truncated file (a crash while copying the cache)
+        f.truncate(len(good) // 2)
+    assert not G.is_complete(root)
+    again = G.ensure_world(params, tmp_path, progress=False)
+    assert again == root and G.is_complete(root)
+    assert victim.read_bytes() == good  # regenerated bit-for-bit
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

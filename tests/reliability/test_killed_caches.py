@@ -52,7 +52,7 @@ def test_world_generation_killed_leaves_nothing_trusted(tmp_path):
     pair = SyntheticDataset(SyntheticConfig(preset="tiny")).load(16, cache, progress=False)
     (final,) = [p for p in worlds.iterdir() if p.is_dir() and not p.name.startswith(".")]
     assert is_complete(final) and len(pair.train) > 0
-    assert not [p for p in worlds.iterdir() if p.name.startswith(".tmp-")]
+    assert not [p for p in worlds.iterdir() if p.name.startswith(".")]  # no temporaries
 
     # A file of a complete world removed afterwards: the world is no longer trusted.
     victim = next(p for p in sorted(final.rglob("*.tiff")))

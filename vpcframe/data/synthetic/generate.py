@@ -7,30 +7,30 @@
         images/<date>/lb3/Cam5/<utime>.tiff        JPEG TIFF, stored rotated like NCLT
         campus.png                                 map + trajectories + sample images
         world.json                                 what was generated (sizes, overlap)
-        COMPLETE.json                              written last: the folder is whole
+        COMPLETE.json                              the manifest, written last: the folder is whole
 
-``key`` hashes every generation parameter (:meth:`GenerationParams.key`). A folder is built
-under a temporary name and renamed into place only once complete, under a file lock, so that
-parallel jobs generate it once and a half-written world is never reused.
+``key`` hashes every generation parameter (:meth:`GenerationParams.key`). The folder is an entry
+of the one cache primitive, :mod:`vpcframe.storage`: built under a temporary name (removed if a
+killed generator left it) under a file lock, so that parallel jobs generate it once; its
+manifest lists every file with its size and is written last; the folder is ``fsync``-ed and
+renamed into place, and a world whose manifest is missing or disagrees with its files is
+generated again, never reused.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import logging
-import os
 import shutil
-import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from filelock import FileLock
 from tqdm.auto import tqdm
 
+from vpcframe import storage
 from vpcframe.data import nclt_layout
 from vpcframe.data.synthetic.camera import Camera
 from vpcframe.data.synthetic.config import SyntheticConfig
@@ -48,6 +48,7 @@ GENERATOR_VERSION = 2
 #: The camera folder written (NCLT's forward camera, the loader's default).
 CAMERA = 5
 COMPLETE_MARKER = "COMPLETE.json"
+MANIFEST_KIND = "synthetic-world"
 MAP_PICTURE = "campus.png"
 
 
@@ -85,16 +86,18 @@ class GenerationParams:
         d["generator_version"] = GENERATOR_VERSION
         return d
 
-    def key(self) -> str:
-        """16 hex digits identifying these parameters (and the generator version).
-
-        Only what changes the generated files counts: the preset's ``description`` (a line
-        for docs and logs) is left out, so rewording it does not regenerate cached worlds.
-        """
+    def key_inputs(self) -> dict[str, Any]:
+        """What changes the generated files: :meth:`to_dict` without the preset's
+        ``description`` (a line for docs and logs), so rewording it does not regenerate
+        cached worlds."""
         d = self.to_dict()
         d["preset"].pop("description", None)
-        blob = json.dumps(d, sort_keys=True, default=str).encode()
-        return hashlib.sha256(blob).hexdigest()[:16]
+        return d
+
+    def key(self) -> str:
+        """16 hex digits identifying these parameters (and the generator version): the start of
+        the :func:`~vpcframe.storage.content_key` of :meth:`key_inputs`."""
+        return storage.content_key(self.key_inputs(), "synthetic world parameters")[:16]
 
     def folder_name(self) -> str:
         return f"{self.preset.name}-{self.key()}"
@@ -160,63 +163,54 @@ def write_world(params: GenerationParams, out_dir: Path, progress: bool = True) 
     return summary
 
 
-def _file_sizes(folder: Path) -> dict[str, int]:
-    return {p.relative_to(folder).as_posix(): p.stat().st_size
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != COMPLETE_MARKER}
-
-
 def is_complete(folder: Path) -> bool:
-    """Whether ``folder`` holds a fully generated world: its completion marker exists and every
-    file the marker lists is present with its recorded size (a marker of an older version,
-    without the list, is trusted as it was only ever written last)."""
-    marker = Path(folder) / COMPLETE_MARKER
-    if not marker.is_file():
-        return False
+    """Whether ``folder`` holds a fully generated world: its manifest (:data:`COMPLETE_MARKER`)
+    is readable and of this generator version, and every file it lists is present with its
+    recorded size."""
     try:
-        files = json.loads(marker.read_text()).get("files")
-    except (OSError, ValueError, AttributeError):
+        return storage.check_manifest(Path(folder) / COMPLETE_MARKER, kind=MANIFEST_KIND,
+                                      version=GENERATOR_VERSION) is not None
+    except storage.BrokenEntry:
         return False
-    if files is None:
-        return True
-    for rel, size in files.items():
-        path = Path(folder) / rel
-        try:
-            if path.stat().st_size != size:
-                return False
-        except OSError:
-            return False
-    return True
 
 
 def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = True) -> Path:
     """The folder of the world of ``params`` under ``cache_root``, generating it if needed.
 
-    Safe against parallel callers (a file lock next to the folder) and interruptions (built
-    under a temporary name, the completion marker written last, then renamed into place).
+    Safe against parallel callers (a file lock next to the folder: one generates, the others
+    wait and reuse it) and interruptions (built under a temporary name, the manifest written
+    last, then renamed into place; see :mod:`vpcframe.storage`).
     """
     cache_root = Path(cache_root)
-    final = cache_root / params.folder_name()
-    if is_complete(final):
-        return final
-    cache_root.mkdir(parents=True, exist_ok=True)
-    with FileLock(str(cache_root / f"{params.folder_name()}.lock")):
-        if is_complete(final):
-            return final
-        if final.exists():  # incomplete or damaged (a file missing or cut): never reuse it
-            log.warning("synthetic world %s is incomplete or damaged; generating it again", final)
-            shutil.rmtree(final)
-        for stale in cache_root.glob(f".tmp-{params.folder_name()}-*"):
-            shutil.rmtree(stale, ignore_errors=True)  # a killed generator's: we hold the lock
-        tmp = cache_root / f".tmp-{params.folder_name()}-{uuid.uuid4().hex[:8]}"
+    name = params.folder_name()
+    final = cache_root / name
+
+    def load() -> Path | None:
+        meta = storage.check_manifest(final / COMPLETE_MARKER, kind=MANIFEST_KIND,
+                                      version=GENERATOR_VERSION, key=params.key(),
+                                      inputs=params.key_inputs(), data=[final])
+        return None if meta is None else final
+
+    def broken(problem: str) -> None:  # a file missing or cut: never reuse it
+        log.warning("synthetic world %s is incomplete or damaged (%s); generating it again",
+                    final, problem)
+
+    def create() -> Path:
+        for stale in cache_root.glob(f".tmp-{name}-*"):  # left by generators before storage.py
+            shutil.rmtree(stale, ignore_errors=True)
+        tmp = storage.temporary_path(final)
         try:
             log.info("generating synthetic world %s", final)
             summary = write_world(params, tmp, progress=progress)
-            marker_tmp = tmp / (COMPLETE_MARKER + ".tmp")
-            marker_tmp.write_text(json.dumps({"key": params.key(), "sessions": [
-                s["date"] for s in summary["sessions"]], "files": _file_sizes(tmp)}))
-            os.replace(marker_tmp, tmp / COMPLETE_MARKER)
-            os.replace(tmp, final)
+            files = [p for p in sorted(tmp.rglob("*")) if p.is_file()]
+            storage.write_manifest(
+                tmp / COMPLETE_MARKER, kind=MANIFEST_KIND, version=GENERATOR_VERSION,
+                key=params.key(), inputs=params.key_inputs(), files=files, checksums=False,
+                sessions=[s["date"] for s in summary["sessions"]])
+            storage.publish(tmp, final)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-    return final
+        return final
+
+    return storage.get_or_create(cache_root / f"{name}.lock", load, create, on_broken=broken)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tests.data.synthetic_helpers import world
-from vpcframe.data.synthetic import world as W
+from vpcframe.data.synthetic import ground as M
 from vpcframe.data.synthetic.network import resample_polyline
 from vpcframe.data.synthetic.presets import PRESETS
 from vpcframe.data.synthetic.world import generate_world
@@ -87,8 +87,8 @@ def test_trees_poles_and_ground_materials():
     assert (w.trees.crown_z1 > w.trees.crown_z0).all()
     assert len(w.poles) > 5
     materials = set(np.unique(w.ground).tolist())
-    assert {W.GRASS, W.FOOTPATH, W.ASPHALT, W.PAVING} <= materials
+    assert {M.GRASS, M.FOOTPATH, M.ASPHALT, M.PAVING} <= materials
     # Ground material under the path centre lines is a path surface.
     r, c, inside = w.grid.index(np.concatenate(w.network.polylines))
     assert inside.all()
-    assert np.isin(w.ground[r, c], [W.FOOTPATH, W.ASPHALT, W.PAVING]).mean() > 0.95
+    assert np.isin(w.ground[r, c], [M.FOOTPATH, M.ASPHALT, M.PAVING]).mean() > 0.95

@@ -12,11 +12,20 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from vpcframe.data.synthetic import world as W
+from vpcframe.data.synthetic.ground import (
+    ASPHALT,
+    FOOTPATH,
+    GRASS,
+    MULCH,
+    PAVING,
+    WHITE_LINE,
+    YELLOW_LINE,
+)
 from vpcframe.data.synthetic.raster import fill_disc, fill_polygon
 from vpcframe.data.synthetic.scene import BARK, CONIFER, CROWN, LAMP, POLE, Scene
 from vpcframe.data.synthetic.texture import value_noise
 from vpcframe.data.synthetic.weather import Weather
+from vpcframe.data.synthetic.world import World
 
 #: Levels of the ground mip pyramid (level k has cells ``GROUND_RES_M * 2**k``).
 N_GROUND_LEVELS = 5
@@ -63,7 +72,7 @@ def sun_vector(weather: Weather) -> np.ndarray:
     return np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
 
 
-def _shadow_mask(world: W.World, sun: np.ndarray) -> np.ndarray:
+def _shadow_mask(world: World, sun: np.ndarray) -> np.ndarray:
     """Cells of the ground grid in the shadow of a building or a tree crown."""
     grid = world.grid
     mask = np.zeros(grid.shape, dtype=bool)
@@ -79,15 +88,15 @@ def _shadow_mask(world: W.World, sun: np.ndarray) -> np.ndarray:
     return mask
 
 
-def _ground_levels(world: W.World, weather: Weather, sun: np.ndarray) -> tuple[np.ndarray, ...]:
+def _ground_levels(world: World, weather: Weather, sun: np.ndarray) -> tuple[np.ndarray, ...]:
     palette = np.zeros((7, 3), dtype=np.float32)
-    palette[W.GRASS] = weather.grass_colour
-    palette[W.FOOTPATH] = weather.path_colour
-    palette[W.ASPHALT] = weather.asphalt_colour
-    palette[W.PAVING] = weather.paving_colour
-    palette[W.WHITE_LINE] = _LINE_WHITE
-    palette[W.YELLOW_LINE] = _LINE_YELLOW
-    palette[W.MULCH] = _MULCH
+    palette[GRASS] = weather.grass_colour
+    palette[FOOTPATH] = weather.path_colour
+    palette[ASPHALT] = weather.asphalt_colour
+    palette[PAVING] = weather.paving_colour
+    palette[WHITE_LINE] = _LINE_WHITE
+    palette[YELLOW_LINE] = _LINE_YELLOW
+    palette[MULCH] = _MULCH
     lit = weather.ambient + weather.sun_strength * max(sun[2], 0.0)
     light = np.full(world.grid.shape, lit, dtype=np.float32)
     if weather.shadows:
@@ -131,7 +140,7 @@ def _sky(weather: Weather, sun: np.ndarray, rng: np.random.Generator) -> np.ndar
     return np.clip(sky, 0, 1).astype(np.float32)
 
 
-def make_appearance(world: W.World, scene: Scene, weather: Weather) -> Appearance:
+def make_appearance(world: World, scene: Scene, weather: Weather) -> Appearance:
     """Build the assets of ``weather`` for ``world`` (deterministic)."""
     sun = sun_vector(weather)
     walls = scene.walls

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.path import Path as MplPath
+from scipy.ndimage import distance_transform_edt
 
 
 @dataclass(frozen=True)
@@ -98,3 +99,15 @@ def fill_disc(grid: Grid, out: np.ndarray, centre: np.ndarray, radius: float, va
     x, y = grid.cell_centres(r0, r1, c0, c1)
     mask = np.hypot(x - centre[0], y - centre[1]) <= radius
     out[r0:r1, c0:c1][mask] = value
+
+
+class DistanceField:
+    """Distance (m) to the nearest occupied cell of a boolean raster, looked up at points."""
+
+    def __init__(self, grid: Grid, occupied: np.ndarray) -> None:
+        self.grid = grid
+        self.dist = distance_transform_edt(~occupied).astype(np.float32) * grid.res
+
+    def at(self, xy: np.ndarray) -> np.ndarray:
+        r, c, inside = self.grid.index(np.asarray(xy, dtype=np.float64))
+        return np.where(inside, self.dist[r, c], 1e3)

@@ -24,9 +24,10 @@ import numpy as np
 from vpcframe.data.synthetic.appearance import Appearance, make_appearance
 from vpcframe.data.synthetic.camera import Camera
 from vpcframe.data.synthetic.facades import shade_facades
+from vpcframe.data.synthetic.ground import GROUND_RES_M
 from vpcframe.data.synthetic.scene import CONE, CROWN, CYLINDER, ELLIPSOID, Scene, compile_scene
 from vpcframe.data.synthetic.weather import Weather
-from vpcframe.data.synthetic.world import GROUND_RES_M, World
+from vpcframe.data.synthetic.world import World
 
 #: Nearest wall hits and round-object hits kept per column.
 WALL_LAYERS, ROUND_LAYERS = 3, 3

@@ -1,0 +1,1 @@
+"""Tools for contributors (not used by a run): ``python -m vpcframe.devtools.architecture``."""

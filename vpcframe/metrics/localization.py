@@ -41,9 +41,6 @@ class LocalizationConfig(MetricConfig):
     best_of: int = 5
 
     def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> None:
         prefix = f"metrics.{self.name or 'localization'}"
         values = list(self.thresholds_m)
         if (
@@ -97,10 +94,6 @@ class LocalizationError(Metric):
     ``best_of`` (see the module docstring for keys and conventions)."""
 
     config_class = LocalizationConfig
-
-    def __init__(self, config: LocalizationConfig) -> None:
-        super().__init__(config)
-        config.validate()
 
     @classmethod
     def display(cls, key: str) -> MetricDisplay | None:

@@ -15,6 +15,7 @@ the values are NaN.
 from __future__ import annotations
 
 import re
+from abc import abstractmethod
 from dataclasses import dataclass, field
 from typing import ClassVar, List
 
@@ -46,9 +47,6 @@ class TopKConfig(MetricConfig):
     default_name: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> None:
         validate_topk(self.topk, f"metrics.{self.name or self.default_name}.topk")
 
 
@@ -62,44 +60,49 @@ class NormalizedSuccessRateConfig(TopKConfig):
     default_name: ClassVar[str] = "nsr"
 
 
-class SuccessRate(Metric):
-    """SR@X for each X in ``topk``: keys ``sr_top<X>`` (a share in [0, 1], over V)."""
+class _TopKRate(Metric):
+    """A weighted share of valid test images whose ground-truth class ranks within the top X:
+    keys ``<prefix>_top<X>`` for each X in ``topk`` (see :func:`_rates`)."""
 
-    config_class = SuccessRateConfig
-
-    def __init__(self, config: SuccessRateConfig) -> None:
-        super().__init__(config)
-        config.validate()
-
-    @classmethod
-    def display(cls, key: str) -> MetricDisplay | None:
-        match = re.fullmatch(r"sr_top(\d+)", key)
-        return MetricDisplay(f"top-{match[1]} SR", "share", 1) if match else None
-
-    def compute(self, ctx: EvalContext) -> dict[str, float]:
-        ranks = context_gt_ranks(ctx)[ctx.valid]
-        return _rates(ranks, np.ones(len(ranks)), self.config.topk, ctx.logits.shape[1], "sr")
-
-
-class NormalizedSuccessRate(Metric):
-    """NSR@X for each X in ``topk``: keys ``nsr_top<X>`` (over V, weights 1/|C(gt)|)."""
-
-    config_class = NormalizedSuccessRateConfig
-
-    def __init__(self, config: NormalizedSuccessRateConfig) -> None:
-        super().__init__(config)
-        config.validate()
+    prefix: ClassVar[str]
+    #: Digits the report shows (of the percentage).
+    digits: ClassVar[int]
 
     @classmethod
     def display(cls, key: str) -> MetricDisplay | None:
-        match = re.fullmatch(r"nsr_top(\d+)", key)
-        return MetricDisplay(f"top-{match[1]} NSR", "share", 3) if match else None
+        match = re.fullmatch(rf"{cls.prefix}_top(\d+)", key)
+        return MetricDisplay(f"top-{match[1]} {cls.prefix.upper()}", "share", cls.digits) if match else None
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         valid = ctx.valid
         ranks = context_gt_ranks(ctx)[valid]
-        weights = 1.0 / np.asarray(ctx.class_sizes, dtype=np.float64)[ctx.gt_labels[valid]]
-        return _rates(ranks, weights, self.config.topk, ctx.logits.shape[1], "nsr")
+        return _rates(ranks, self.weights(ctx, valid), self.config.topk, ctx.logits.shape[1], self.prefix)
+
+    @abstractmethod
+    def weights(self, ctx: EvalContext, valid: np.ndarray) -> np.ndarray:
+        """``(|V|,)`` float64 weight of each valid test image."""
+
+
+class SuccessRate(_TopKRate):
+    """SR@X for each X in ``topk``: keys ``sr_top<X>`` (a share in [0, 1], over V)."""
+
+    config_class = SuccessRateConfig
+    prefix = "sr"
+    digits = 1
+
+    def weights(self, ctx: EvalContext, valid: np.ndarray) -> np.ndarray:
+        return np.ones(int(np.count_nonzero(valid)))
+
+
+class NormalizedSuccessRate(_TopKRate):
+    """NSR@X for each X in ``topk``: keys ``nsr_top<X>`` (over V, weights 1/|C(gt)|)."""
+
+    config_class = NormalizedSuccessRateConfig
+    prefix = "nsr"
+    digits = 3
+
+    def weights(self, ctx: EvalContext, valid: np.ndarray) -> np.ndarray:
+        return 1.0 / np.asarray(ctx.class_sizes, dtype=np.float64)[ctx.gt_labels[valid]]
 
 
 def _rates(

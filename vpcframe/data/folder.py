@@ -29,9 +29,9 @@ from vpcframe.data import image_cache
 from vpcframe.data.errors import DataFormatError, MissingDataError
 from vpcframe.data.image_io import ImageTransform
 from vpcframe.data.overlap import check_pose_overlap
-from vpcframe.data.params import BAD_IMAGE_POLICIES, check_name, check_optional_folder
+from vpcframe.data.params import check_image_selection, check_name, check_optional_folder, require_root
 from vpcframe.data.poses import heading_from_track, subsample_indices
-from vpcframe.data.session import build_session
+from vpcframe.data.session import MAX_LISTED, build_session, cache_info
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
 from vpcframe.types import Poses, Session, SessionPair
 from vpcframe.validation import check_choice, check_int, check_real
@@ -42,7 +42,6 @@ log = logging.getLogger(__name__)
 TIME_UNITS = {"s": 1_000_000, "ms": 1_000, "us": 1, "ns": 1e-3}
 YAW_UNITS = ("rad", "deg")
 MISSING_IMAGE_POLICIES = ("error", "skip")
-MAX_LISTED = 20
 
 
 @dataclass
@@ -115,10 +114,9 @@ class FolderConfig(DatasetConfig):
             raise ValueError(
                 f"dataset.rotate_cw must be 0, 90, 180 or 270, got {self.rotate_cw!r}"
             )
-        check_int("dataset.every_nth", self.every_nth, 1)
-        self.min_distance_m = check_real("dataset.min_distance_m", self.min_distance_m, 0)
+        _, self.min_distance_m = check_image_selection(self.every_nth, self.min_distance_m,
+                                                       self.on_bad_image)
         check_choice("dataset.on_missing_image", self.on_missing_image, MISSING_IMAGE_POLICIES)
-        check_choice("dataset.on_bad_image", self.on_bad_image, BAD_IMAGE_POLICIES)
 
     def columns(self) -> dict[str, str]:
         """The CSV columns to read, keyed by the config key that names them."""
@@ -305,11 +303,7 @@ def load_folder_session(
         "n_missing_images": len(missing),
         "missing_images": [str(p.name) for p in missing[:MAX_LISTED]],
         "n_subsampled_out": sel.n_listed - len(missing) - len(paths),
-        "n_bad_images": len(cached.bad),
-        "bad_images": [Path(b).name for b in cached.bad[:MAX_LISTED]],
-        "n_images": len(cached.kept),
-        "n_decoded": cached.n_decoded,
-        "image_cache": str(cached.path),
+        **cache_info(cached),
     }
     return build_session("folder", folder.name, poses, cached, info)
 
@@ -321,12 +315,8 @@ class FolderDataset(Dataset):
 
     def __init__(self, config: FolderConfig) -> None:
         super().__init__(config)
-        if not config.root:
-            raise ValueError(
-                "dataset.root is required for dataset=folder: the folder holding the "
-                f"{config.train!r} and {config.test!r} session folders"
-            )
-        root = Path(config.root)
+        root = Path(require_root(config.root, "folder", f"the folder holding the {config.train!r} "
+                                 f"and {config.test!r} session folders"))
         if not root.is_dir():
             raise MissingDataError(f"dataset.root folder not found: {root}")
         for key in ("train", "test"):

@@ -31,18 +31,14 @@ from vpcframe.data import image_cache, nclt_layout
 from vpcframe.data.errors import DataFormatError
 from vpcframe.data.image_io import ImageTransform
 from vpcframe.data.overlap import check_pose_overlap
-from vpcframe.data.params import BAD_IMAGE_POLICIES, check_name, check_optional_folder
+from vpcframe.data.params import check_image_selection, check_name, check_optional_folder, require_root
 from vpcframe.data.poses import interpolate_poses, subsample_indices
-from vpcframe.data.session import build_session
+from vpcframe.data.session import build_session, cache_info
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
 from vpcframe.types import Poses, Session, SessionPair
-from vpcframe.validation import check_choice, check_int, check_real
+from vpcframe.validation import check_int
 
 log = logging.getLogger(__name__)
-
-#: How many undecodable file names ``Session.info["bad_images"]`` lists at most.
-MAX_LISTED_BAD = 20
-
 
 @dataclass
 class NCLTConfig(DatasetConfig):
@@ -71,9 +67,8 @@ class NCLTConfig(DatasetConfig):
         check_name("dataset.train_date", self.train_date)
         check_name("dataset.test_date", self.test_date)
         check_int("dataset.camera", self.camera, 0, nclt_layout.N_CAMERAS - 1)
-        check_int("dataset.every_nth", self.every_nth, 1)
-        self.min_distance_m = check_real("dataset.min_distance_m", self.min_distance_m, 0)
-        check_choice("dataset.on_bad_image", self.on_bad_image, BAD_IMAGE_POLICIES)
+        _, self.min_distance_m = check_image_selection(self.every_nth, self.min_distance_m,
+                                                       self.on_bad_image)
 
 
 @dataclass(frozen=True)
@@ -173,9 +168,7 @@ def load_nclt_session(
     camera = check_int("dataset.camera", camera, 0, nclt_layout.N_CAMERAS - 1)
     transform = ImageTransform(check_int("image_size", image_size, 1),
                                rotate_cw=nclt_layout.STORED_ROTATION_CW)
-    every_nth = check_int("dataset.every_nth", every_nth, 1)
-    min_distance_m = check_real("dataset.min_distance_m", min_distance_m, 0)
-    check_choice("dataset.on_bad_image", on_bad_image, BAD_IMAGE_POLICIES)
+    every_nth, min_distance_m = check_image_selection(every_nth, min_distance_m, on_bad_image)
     root = Path(root)
     sel = selection or select_images(root, date, camera, every_nth, min_distance_m)
 
@@ -197,13 +190,9 @@ def load_nclt_session(
         "n_images_found": sel.n_found,
         "n_outside_gt": sel.n_outside_gt,
         "n_subsampled_out": sel.n_subsampled_out,
-        "n_bad_images": len(cached.bad),
-        "bad_images": [Path(b).name for b in cached.bad[:MAX_LISTED_BAD]],
-        "n_images": len(cached.kept),
-        "n_decoded": cached.n_decoded,
         "gt_rows_dropped_nan": sel.gt_rows_dropped_nan,
         "gt_rows_dropped_duplicate": sel.gt_rows_dropped_duplicate,
-        "image_cache": str(cached.path),
+        **cache_info(cached),
     }
     log.info(
         "NCLT %s Cam%d: %d images (%d found, %d outside ground truth, %d subsampled out, "
@@ -220,11 +209,8 @@ class NCLTDataset(Dataset):
 
     def __init__(self, config: NCLTConfig) -> None:
         super().__init__(config)
-        if not config.root:
-            raise ValueError(
-                "dataset.root is required for dataset=nclt: the NCLT folder holding "
-                "ground_truth/ and images/ (e.g. dataset.root=/data/nclt)"
-            )
+        require_root(config.root, "nclt", "the NCLT folder holding ground_truth/ and images/ "
+                     "(e.g. dataset.root=/data/nclt)")
         for date in (config.train_date, config.test_date):
             nclt_layout.check_layout(Path(config.root), date, config.camera)
 

@@ -54,6 +54,19 @@ def test_the_generator_reads_without_torch_and_check_agrees(tmp_path):
     assert stale.read_text(encoding="utf-8") == DOC.read_text(encoding="utf-8")
 
 
+def test_a_module_that_is_gone_is_left_out_and_a_new_stage_comes_in(monkeypatch, tmp_path):
+    """Stage modules come and go (the table follows); a listed object that is gone is named."""
+    (tmp_path / "vpcframe" / "stages").mkdir(parents=True)
+    (tmp_path / "vpcframe" / "stages" / "extra.py").write_text(
+        "from dataclasses import dataclass\n\n@dataclass\nclass Out:\n    n: int\n\n"
+        "def stage(a: int, *, b: str = 'x') -> Out: ...\n\ndef _private(): ...\n")
+    monkeypatch.setattr(architecture, "REPO", tmp_path)
+    monkeypatch.setattr(architecture, "LISTED", ())
+    assert architecture.render_table().splitlines()[2:] == [
+        "| `vpcframe/stages/extra.py` | `dataclass Out(n: int)` |",
+        "|  | `stage(a: int, *, b: str = 'x') -> Out` |"]
+
+
 def test_a_listed_object_that_is_gone_is_named(monkeypatch):
     monkeypatch.setattr(architecture, "LISTED", (("vpcframe/groundtruth.py", "no_such_function"),))
     with pytest.raises(architecture.ArchitectureDocError, match=r"vpcframe/groundtruth.py: no 'no_such_f"):

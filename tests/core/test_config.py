@@ -11,25 +11,12 @@ from hydra import compose, initialize_config_module
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
+from tests.plugin_sources import strategy_module
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import KINDS, get_registry, to_plugin_config
 
-THIRD_PARTY = '''
-from dataclasses import dataclass
-import numpy as np
-from vpcframe.plugins.contracts import Strategy, StrategyConfig
-
-@dataclass
-class StripesConfig(StrategyConfig):
-    K: int = 3
-    width_m: float = 7.5
-
-class Stripes(Strategy):
-    config_class = StripesConfig
-
-    def partition(self, poses, features, seed):
-        return np.zeros(len(poses), dtype=np.int64)
-'''
+THIRD_PARTY = strategy_module("Stripes", "return np.zeros(len(poses), dtype=np.int64)",
+                              fields="K: int = 3\nwidth_m: float = 7.5")
 
 
 def compose_config(overrides: list[str]):

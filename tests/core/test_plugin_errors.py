@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_module
 
+from tests.plugin_sources import strategy_module
 from vpcframe.config.check import check_overrides, check_plugin_sections
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.calls import PluginCallError, PluginValueError
@@ -24,28 +25,16 @@ from vpcframe.stages.partition import partition_training
 from vpcframe.stages.sessions import load_sessions
 from vpcframe.types import Poses
 
-TRAVEL_HEADING = '''
-from dataclasses import dataclass
-import numpy as np
-from vpcframe.api import Strategy, StrategyConfig, equal_intervals, cue_values, group_labels, heading_bins
-
-@dataclass
-class HeadingBandsConfig(StrategyConfig):
-    K: int = 10
-    n_headings: int = 4
-
-class HeadingBands(Strategy):
-    config_class = HeadingBandsConfig
-
-    def partition(self, poses, features, seed):
-        where = equal_intervals(cue_values(poses, "location"), self.config.K)
-        sector = heading_bins(poses.yaw, 360.0 / self.config.n_headings)
-        if self.config.n_headings == 13:  # a deliberate bug: keys of different lengths
-            sector = sector[:-1]
-        if self.config.n_headings == 7:
-            raise ZeroDivisionError("sectors of 7 are unlucky")
-        return group_labels(where, sector)
-'''
+TRAVEL_HEADING = strategy_module("HeadingBands", """
+    where = equal_intervals(cue_values(poses, "location"), self.config.K)
+    sector = heading_bins(poses.yaw, 360.0 / self.config.n_headings)
+    if self.config.n_headings == 13:  # a deliberate bug: keys of different lengths
+        sector = sector[:-1]
+    if self.config.n_headings == 7:
+        raise ZeroDivisionError("sectors of 7 are unlucky")
+    return group_labels(where, sector)
+""", fields="K: int = 10\nn_headings: int = 4",
+    imports="from vpcframe.api import cue_values, equal_intervals, group_labels, heading_bins")
 
 
 def bands_dist(plugin_dist) -> Path:
@@ -60,23 +49,17 @@ def poses(n: int = 40) -> Poses:
 
 
 # -- 1. unknown keys of a plugin section ---------------------------------------------------------
-CASES = [
-    # (override, where, plugin, distribution, suggestion)
-    ("strategy.n_heading=3", "strategy.n_heading", "heading_bands", "heading-bands==0.4.2",
-     "n_headings"),
-    ("+strategy.n_heading=3", "strategy.n_heading", "heading_bands", "heading-bands==0.4.2",
-     "n_headings"),
-    ("++strategy.n_heading=3", "strategy.n_heading", "heading_bands", "heading-bands==0.4.2",
-     "n_headings"),
-    ("dataset.presett=tiny", "dataset.presett", "synthetic", "vpcframe==", "preset"),
-    ("+dataset.presett=tiny", "dataset.presett", "synthetic", "vpcframe==", "preset"),
-    ("extractor.image_sise=64", "extractor.image_sise", "efficientnet_lite0", "vpcframe==",
-     "image_size"),
-    ("+extractor.image_sise=64", "extractor.image_sise", "efficientnet_lite0", "vpcframe==",
-     "image_size"),
-    ("metrics.sr.top_k=[3]", "metrics.sr.top_k", "sr", "vpcframe==", "topk"),
-    ("+metrics.sr.top_k=[3]", "metrics.sr.top_k", "sr", "vpcframe==", "topk"),
+#: (override without its "+", plugin, distribution, suggestion, the prefixes tried: "" set,
+#: "+" add, "++" force-add)
+TYPOS = [
+    ("strategy.n_heading=3", "heading_bands", "heading-bands==0.4.2", "n_headings", ("", "+", "++")),
+    ("dataset.presett=tiny", "synthetic", "vpcframe==", "preset", ("", "+")),
+    ("extractor.image_sise=64", "efficientnet_lite0", "vpcframe==", "image_size", ("", "+")),
+    ("metrics.sr.top_k=[3]", "sr", "vpcframe==", "topk", ("", "+")),
 ]
+#: (override, where, plugin, distribution, suggestion)
+CASES = [(prefix + override, override.split("=")[0], plugin, dist, close)
+         for override, plugin, dist, close, prefixes in TYPOS for prefix in prefixes]
 
 
 @pytest.mark.parametrize("override,where,plugin,dist,close", CASES)

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 import tomllib
 
+from tests.plugin_sources import strategy_module
 from vpcframe.plugins.contracts import Strategy
 from vpcframe.plugins.registry import (
     KINDS,
@@ -20,22 +21,9 @@ from vpcframe.plugins.registry import (
 
 REPO = Path(__file__).resolve().parents[2]
 
-THIRD_PARTY_STRATEGY = '''
-from dataclasses import dataclass
-import numpy as np
-from vpcframe.plugins.contracts import Strategy, StrategyConfig
-
-@dataclass
-class EveryOtherConfig(StrategyConfig):
-    K: int = 2
-
-class EveryOther(Strategy):
-    """Alternating labels 0, 1, 0, 1, ... (a throw-away test strategy)."""
-    config_class = EveryOtherConfig
-
-    def partition(self, poses, features, seed):
-        return (np.arange(len(poses)) % 2).astype(np.int64)
-'''
+THIRD_PARTY_STRATEGY = strategy_module(
+    "EveryOther", "return (np.arange(len(poses)) % 2).astype(np.int64)",
+    doc="Alternating labels 0, 1, 0, 1, ... (a throw-away test strategy).")
 
 
 def declared_entry_points() -> dict[str, dict[str, str]]:

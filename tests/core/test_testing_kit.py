@@ -3,6 +3,7 @@ with messages that say what broke."""
 
 from __future__ import annotations
 
+import subprocess
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,7 @@ from vpcframe.testing import (
     check_extractor,
     check_metric,
     check_strategy,
+    console_script,
     make_eval_context,
     make_poses,
     make_session,
@@ -187,3 +189,10 @@ def test_unknown_parameter_and_bad_extractor_fail():
     with pytest.raises(AssertionError, match=r"Flat\(image_size=16\): preprocess gave torch.float32 "
                                              r"\(3, 768\), expected float32 \(3, 3, 16, 16\)"):
         check_extractor(Flat, image_size=16)
+
+
+def test_console_script_finds_the_installed_scripts_and_names_a_missing_one():
+    done = subprocess.run([console_script("vpcframe-plugins")], capture_output=True, text=True, timeout=300)
+    assert "strategy" in done.stdout and "location" in done.stdout, done.stderr
+    with pytest.raises(FileNotFoundError, match="console script 'vpcframe-no-such-script' is not installed"):
+        console_script("vpcframe-no-such-script")

@@ -4,26 +4,15 @@ its parent run. Slow (it fine-tunes two tiny classifiers)."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 from mlflow.tracking import MlflowClient
 from report_checks import assert_real_png, assert_rows_match_runs
 
 from vpcframe.report.build import ReportOptions, build_report
+from vpcframe.testing import console_script
 from vpcframe.tracking import names
-
-
-def _console_script(name: str) -> str:
-    """The console script installed next to this interpreter (the project's venv)."""
-    script = Path(sys.executable).parent / name
-    found = str(script) if script.exists() else shutil.which(name)
-    if found is None:
-        pytest.fail(f"console script {name!r} is not installed")
-    return found
 
 
 @pytest.mark.slow
@@ -31,7 +20,7 @@ def test_sweep_then_report_by_parent_run(tmp_path):
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     env = {**os.environ, "MLFLOW_TRACKING_URI": uri}
     command = [
-        _console_script("vpcframe"), "-m", "dataset=synthetic", "dataset.preset=tiny",
+        console_script("vpcframe"), "-m", "dataset=synthetic", "dataset.preset=tiny",
         "trainer.max_epochs=1", "strategy=time,location", f"paths.outputs={tmp_path}",
     ]
     done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True,

@@ -8,6 +8,7 @@ from mlflow.tracking import MlflowClient
 from reliability_helpers import TINY, env_without_tracking, job_dirs, only_run, run
 
 from tests.conftest import write_plugin_dist
+from tests.plugin_sources import strategy_module
 
 pytestmark = pytest.mark.slow
 
@@ -39,21 +40,9 @@ def test_validation_error_traceback_with_hydra_full_error(tmp_path):
     assert "Traceback" in job.stderr and "strategy.K must be an integer >= 1" in job.stderr
 
 
-RAISING_PLUGIN = '''
-from dataclasses import dataclass
-from vpcframe.plugins.contracts import Strategy, StrategyConfig
-
-@dataclass
-class BoomConfig(StrategyConfig):
-    K: int = 5
-
-class BoomStrategy(Strategy):
-    config_class = BoomConfig
-    needs_features = False
-
-    def partition(self, poses, features, seed):
-        raise RuntimeError("boom: the plugin failed on purpose")
-'''
+RAISING_PLUGIN = strategy_module("BoomStrategy", 'raise RuntimeError("boom: the plugin failed on purpose")',
+                                 fields="K: int = 5", attributes="needs_features = False",
+                                 config="BoomConfig")
 
 
 def test_plugin_that_raises_ends_run_failed_with_traceback(tmp_path):

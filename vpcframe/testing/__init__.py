@@ -12,6 +12,7 @@ the parameters and the generated input that broke the contract.
 from typing import Any
 
 from vpcframe.testing.checks import check_dataset, check_metric, check_strategy, parameter_variants
+from vpcframe.testing.console import console_script
 from vpcframe.testing.fixtures import TRAJECTORIES, make_eval_context, make_poses, make_session
 
 
@@ -23,4 +24,4 @@ def check_extractor(cls: type, name: str = "extractor_under_test", batch: int = 
 
 
 __all__ = ["TRAJECTORIES", "check_dataset", "check_extractor", "check_metric", "check_strategy",
-           "make_eval_context", "make_poses", "make_session", "parameter_variants"]
+           "console_script", "make_eval_context", "make_poses", "make_session", "parameter_variants"]

@@ -4,28 +4,19 @@
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 from mlflow.tracking import MlflowClient
 
-
-def _script(name: str) -> str:
-    script = Path(sys.executable).parent / name
-    found = str(script) if script.exists() else shutil.which(name)
-    if found is None:
-        pytest.fail(f"console script {name!r} is not installed")
-    return found
+from vpcframe.testing import console_script
 
 
 @pytest.mark.slow
 def test_sweep_of_the_example_strategy_then_report(tmp_path):
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     env = {**os.environ, "MLFLOW_TRACKING_URI": uri, "MPLBACKEND": "Agg"}
-    command = [_script("vpcframe"), "-m", "dataset.preset=tiny", "trainer.max_epochs=1",
+    command = [console_script("vpcframe"), "-m", "dataset.preset=tiny", "trainer.max_epochs=1",
                "strategy=travel_heading", "strategy.K=6", "strategy.n_headings=1,2",
                "extractor=gray_tiles", "metrics=[sr,rank]", "plots.enabled=false",
                "trainer.enable_progress_bar=false", f"paths.outputs={tmp_path}"]
@@ -41,9 +32,9 @@ def test_sweep_of_the_example_strategy_then_report(tmp_path):
     assert all("test/rank_median" in r.data.metrics for r in runs)
 
     out = tmp_path / "report"
-    report = subprocess.run([_script("vpcframe-report"), "--tracking-uri", uri, "--group-by", "strategy",
-                             "--out", str(out), "--no-plots"], capture_output=True, text=True,
-                            env=env, timeout=600)
+    report = subprocess.run([console_script("vpcframe-report"), "--tracking-uri", uri,
+                             "--group-by", "strategy", "--out", str(out), "--no-plots"],
+                            capture_output=True, text=True, env=env, timeout=600)
     assert report.returncode == 0, report.stderr
     text = (out / "report.md").read_text()
     header = next(line for line in text.splitlines() if line.startswith("| strategy") or

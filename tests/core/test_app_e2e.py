@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -15,11 +14,12 @@ import yaml
 from mlflow.tracking import MlflowClient
 from PIL import Image
 
+from vpcframe.testing import console_script
 from vpcframe.tracking import names
 
 pytestmark = pytest.mark.slow
 
-VPCFRAME = shutil.which("vpcframe") or str(Path(os.sys.executable).with_name("vpcframe"))
+VPCFRAME = console_script("vpcframe")
 SPEC_TEST_METRICS = [
     "test/sr_top1", "test/sr_top5", "test/nsr_top1", "test/nsr_top5", "test/loss",
     "test/n_valid", "test/n_invalid", "test/loc_median_m", "test/loc_within_5m",

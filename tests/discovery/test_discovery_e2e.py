@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -19,10 +18,11 @@ from vpcframe.discovery.descriptors import FineTunedBackbone, backbone_state
 from vpcframe.features.cache import compute_descriptors
 from vpcframe.features.extract import extract_descriptors
 from vpcframe.plugins.registry import get_registry
+from vpcframe.testing import console_script
 
 pytestmark = pytest.mark.slow
 
-VPCFRAME = shutil.which("vpcframe") or str(Path(os.sys.executable).with_name("vpcframe"))
+VPCFRAME = console_script("vpcframe")
 ARGS = ["dataset=synthetic", "dataset.preset=tiny", "trainer.max_epochs=1",
         "strategy=location_appearance", "discovery.rounds=2", "trainer.num_threads=1",
         "trainer.enable_progress_bar=false"]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import signal
 import subprocess
 import time
@@ -13,7 +12,9 @@ from pathlib import Path
 
 from mlflow.tracking import MlflowClient
 
-VPCFRAME = shutil.which("vpcframe") or str(Path(os.sys.executable).with_name("vpcframe"))
+from vpcframe.testing import console_script
+
+VPCFRAME = console_script("vpcframe")
 
 #: A small, quick job: tiny world, a fraction of an epoch, no plots.
 TINY = ["dataset=synthetic", "dataset.preset=tiny", "trainer.max_epochs=1",

@@ -4,14 +4,12 @@ called ``conftest`` would be ambiguous with the other test folders' conftest fil
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
-VPCFRAME = str(Path(sys.executable).with_name("vpcframe"))
-if not Path(VPCFRAME).exists():
-    VPCFRAME = shutil.which("vpcframe") or VPCFRAME
+from vpcframe.testing import console_script
+
+VPCFRAME = console_script("vpcframe")
 
 #: The cheap job of these tests: tiny world, the colour-histogram extractor, one epoch.
 TINY = ["dataset=synthetic", "dataset.preset=tiny", "extractor=colorhist", "trainer.max_epochs=1",

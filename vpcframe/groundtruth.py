@@ -23,9 +23,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from vpcframe.config.schema import check_gt_bounds
 from vpcframe.geometry import heading_difference_deg
 from vpcframe.types import Poses
-from vpcframe.validation import check_real
 
 #: A candidate's heading difference may exceed ``max_heading_deg`` by this much (degrees).
 HEADING_TOLERANCE_DEG = 1e-9
@@ -63,17 +63,17 @@ def match_to_training(
         train: the N training poses (metres, radians).
         test: the M test poses.
         max_heading_deg: largest heading difference of a candidate, degrees in [0, 180]
-            (``>= 180`` admits every training image).
-        max_distance_m: largest distance of a valid match, metres (``>= 0``).
+            (``180`` admits every training image).
+        max_distance_m: largest distance of a valid match, metres (``> 0``).
 
     Returns:
         ``(M,)`` int64: an index into ``train`` or ``-1``.
 
     Raises:
-        ValueError: a bound is negative or not finite, or a pose is not finite.
+        ValueError: a bound is out of range (the rule of ``gt.*``,
+            :func:`vpcframe.config.schema.check_gt_bounds`), or a pose is not finite.
     """
-    for key, value in (("max_heading_deg", max_heading_deg), ("max_distance_m", max_distance_m)):
-        check_real(f"gt.{key}", value, 0.0)
+    max_heading_deg, max_distance_m = check_gt_bounds(max_heading_deg, max_distance_m)
     _check(train, "train")
     _check(test, "test")
     out = np.full(len(test), -1, dtype=np.int64)

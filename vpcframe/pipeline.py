@@ -26,16 +26,11 @@ from vpcframe.discovery.tracking import RoundTracker, partition_metrics
 from vpcframe.plugins.contracts import Dataset, Extractor, Metric, Strategy
 from vpcframe.plugins.registry import PluginRegistry, get_registry
 from vpcframe.stages.features import appearance_features
-from vpcframe.stages.finetune import (
-    apply_num_threads,
-    validate_trainer_config,
-)
-from vpcframe.stages.labelling import match_test_images, validate_gt_config
+from vpcframe.stages.finetune import apply_num_threads
+from vpcframe.stages.labelling import match_test_images
 from vpcframe.stages.sessions import load_sessions
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import JobRun
-from vpcframe.training.data import validate_data_config
-from vpcframe.training.module import validate_model_config
 
 log = logging.getLogger(__name__)
 
@@ -56,13 +51,17 @@ class ExperimentParts:
 
 
 def _section(cfg: DictConfig, key: str, cls: type) -> Any:
+    """``cfg.<key>`` as a ``cls`` instance: ``to_object`` calls the constructor with the merged
+    values, so the dataclass's ``__post_init__`` checks the final config (ValueError naming the
+    key)."""
     node = cfg.get(key)
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), node or {}))
 
 
 def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> ExperimentParts:
-    """Construct every plugin from ``cfg`` (validating its parameters) and check the other
-    sections. Raises ``ValueError`` naming the bad key, or a plugin error, before any work."""
+    """Construct every plugin and config section from ``cfg``; each config dataclass validates
+    itself on construction. Raises ``ValueError`` naming the bad key, or a plugin error, before
+    any work."""
     registry = registry or get_registry()
     if not cfg.metrics:
         raise ValueError("metrics: select at least one metric plugin, e.g. metrics=[sr,loss]")
@@ -78,10 +77,6 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
         discovery=_section(cfg, "discovery", DiscoveryConfig),
     )
     validate_discovery_config(parts.discovery, parts.strategy)
-    validate_gt_config(parts.gt)
-    validate_data_config(parts.data)
-    validate_model_config(parts.model)
-    validate_trainer_config(parts.trainer)
     parts.extractor.ensure_weights()  # a missing weights file fails here, not mid-run
     return parts
 

@@ -12,7 +12,7 @@ from vpcframe.config.schema import GroundTruthConfig
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
 from vpcframe.plugins.registry import get_registry
 from vpcframe.stages.features import appearance_features
-from vpcframe.stages.labelling import label_test_images, match_test_images, validate_gt_config
+from vpcframe.stages.labelling import label_test_images, match_test_images
 from vpcframe.stages.partition import partition_training
 from vpcframe.stages.sessions import load_sessions
 from vpcframe.types import Poses, Session, SessionPair
@@ -94,7 +94,7 @@ def test_ground_truth_stage_labels_through_the_partition():
     assert truth.labels.tolist() == [0, -1, -1]
     assert (truth.n_valid, truth.n_invalid) == (1, 2)
     with pytest.raises(ValueError, match="gt.max_heading_deg"):
-        validate_gt_config(GroundTruthConfig(max_heading_deg=200))
+        GroundTruthConfig(max_heading_deg=200)
 
 
 def test_build_parts_fails_fast_on_missing_weights_and_bad_sections(tmp_path):

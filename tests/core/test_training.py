@@ -12,7 +12,7 @@ from vpcframe.stages.evaluate import predict_test_logits
 from vpcframe.stages.finetune import fine_tune
 from vpcframe.training.augment import random_shift
 from vpcframe.training.data import PlaceDataModule, split_train_val
-from vpcframe.training.module import PlaceClassifier, freeze_parameters, validate_model_config
+from vpcframe.training.module import PlaceClassifier, freeze_parameters
 
 
 def to_float(images: torch.Tensor) -> torch.Tensor:
@@ -65,7 +65,7 @@ def test_freeze_by_prefix_and_unknown_prefix_error():
 ])
 def test_model_config_validation_names_the_key(key, value, match):
     with pytest.raises(ValueError, match=match):
-        validate_model_config(ModelConfig(**{key: value}))
+        ModelConfig(**{key: value})
 
 
 def test_random_shift_moves_content_and_keeps_shape():

@@ -22,12 +22,12 @@ def test_rounds_above_one_need_a_strategy_with_features():
         validate_discovery_config(DiscoveryConfig(rounds=3, warm_start=True), strategy(name))
 
 
-@pytest.mark.parametrize("cfg, key", [(DiscoveryConfig(rounds=0), "discovery.rounds"),
-                                      (DiscoveryConfig(rounds=1.5), "discovery.rounds"),
-                                      (DiscoveryConfig(warm_start="yes"), "discovery.warm_start")])
-def test_out_of_range_values_name_the_key(cfg, key):
+@pytest.mark.parametrize("values, key", [({"rounds": 0}, "discovery.rounds"),
+                                         ({"rounds": 1.5}, "discovery.rounds"),
+                                         ({"warm_start": "yes"}, "discovery.warm_start")])
+def test_out_of_range_values_name_the_key(values, key):
     with pytest.raises(ValueError, match=rf"^{key} must be"):
-        validate_discovery_config(cfg, strategy("location_appearance"))
+        DiscoveryConfig(**values)
 
 
 def test_build_parts_checks_discovery_before_any_data(tmp_path):

@@ -1,11 +1,24 @@
 """Typed schemas of the non-plugin config sections. They are stored in Hydra's ConfigStore as
 ``vpcframe_schema`` (the base of ``conf/config.yaml``), so a mistyped key or a wrong type fails
-when the config is composed, before anything runs."""
+when the config is composed, before anything runs.
+
+Each section also checks its values on construction (``__post_init__``), with messages that name
+the command-line key (``"data.batch_size must be an integer >= 1, got 0"``). Hydra's node becomes
+the dataclass through ``OmegaConf.to_object``, which calls the constructor with the final, merged
+values (``vpcframe/pipeline.py`` ``build_parts``), so a bad override fails there, before any work.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Dict, List, Optional
+
+from vpcframe.validation import check_bool, check_choice, check_int, check_optional_int, check_real
+
+#: Values of ``model.optimizer`` and ``model.scheduler``.
+OPTIMIZERS = ("adamw", "adam", "sgd")
+SCHEDULERS = ("cosine", "step", "none")
 
 
 @dataclass
@@ -55,6 +68,20 @@ class GroundTruthConfig:
     max_heading_deg: float = 20.0
     max_distance_m: float = 18.0
 
+    def __post_init__(self) -> None:
+        check_gt_bounds(self.max_heading_deg, self.max_distance_m)
+
+
+def check_gt_bounds(max_heading_deg: Any, max_distance_m: Any) -> tuple[float, float]:
+    """The ground-truth bounds as floats: ``max_heading_deg`` in [0, 180] (a heading difference
+    is folded into [0°, 180°], docs/METHOD.md section 2), ``max_distance_m`` > 0 metres.
+
+    The one rule for both bounds, used by :class:`GroundTruthConfig` and by
+    ``vpcframe/groundtruth.py`` ``match_to_training``. Raises ``ValueError`` naming ``gt.<key>``.
+    """
+    return (check_real("gt.max_heading_deg", max_heading_deg, 0.0, 180.0),
+            check_real("gt.max_distance_m", max_distance_m, 0.0, low_open=True))
+
 
 @dataclass
 class DataConfig:
@@ -69,6 +96,19 @@ class DataConfig:
     augment: bool = True
     #: Batch size of appearance-feature extraction.
     feature_batch_size: int = 64
+
+    def __post_init__(self) -> None:
+        check_int("data.batch_size", self.batch_size, 1)
+        check_int("data.eval_batch_size", self.eval_batch_size, 1)
+        check_int("data.feature_batch_size", self.feature_batch_size, 1)
+        check_int("data.num_workers", self.num_workers, 0)
+        check_val_fraction(self.val_fraction)
+        check_bool("data.augment", self.augment)
+
+
+def check_val_fraction(value: Any) -> float:
+    """``data.val_fraction`` as a float in [0, 1) (the share of training images held out)."""
+    return check_real("data.val_fraction", value, 0.0, 1.0, high_open=True)
 
 
 @dataclass
@@ -89,6 +129,21 @@ class ModelConfig:
     freeze_backbone: bool = False
     #: Backbone parameter-name prefixes to freeze (e.g. ``[_conv_stem, _bn0, _blocks.0.]``).
     frozen: List[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        check_choice("model.optimizer", self.optimizer, OPTIMIZERS)
+        check_choice("model.scheduler", self.scheduler, SCHEDULERS)
+        check_real("model.lr", self.lr, 0.0, low_open=True)
+        check_real("model.backbone_lr_scale", self.backbone_lr_scale, 0.0)
+        check_real("model.weight_decay", self.weight_decay, 0.0)
+        check_real("model.momentum", self.momentum, 0.0, 1.0, high_open=True)
+        check_real("model.label_smoothing", self.label_smoothing, 0.0, 1.0, high_open=True)
+        check_int("model.step_size_epochs", self.step_size_epochs, 1)
+        check_real("model.gamma", self.gamma, 0.0, 1.0, low_open=True)
+        check_bool("model.freeze_backbone", self.freeze_backbone)
+        if not all(isinstance(prefix, str) and prefix for prefix in self.frozen):
+            raise ValueError(f"model.frozen must be a list of non-empty parameter-name prefixes, "
+                             f"got {list(self.frozen)!r}")
 
 
 @dataclass
@@ -117,6 +172,22 @@ class TrainerConfig:
     #: of the same config, if any) or a ``.ckpt`` file. ``None``: from scratch.
     ckpt_path: Optional[str] = None
 
+    def __post_init__(self) -> None:
+        """Keys passed through to Lightning unchanged (``accelerator``, ``devices``,
+        ``strategy``, ``precision``) are left for Lightning to check when the trainer is built."""
+        check_int("trainer.max_epochs", self.max_epochs, 1)
+        check_real("trainer.limit_train_batches", self.limit_train_batches, 0.0, 1.0, low_open=True)
+        check_int("trainer.log_every_n_steps", self.log_every_n_steps, 1)
+        if self.gradient_clip_val is not None:
+            check_real("trainer.gradient_clip_val", self.gradient_clip_val, 0.0)
+        check_bool("trainer.deterministic", self.deterministic)
+        check_bool("trainer.enable_progress_bar", self.enable_progress_bar)
+        check_optional_int("trainer.num_threads", self.num_threads, 1)
+        check_optional_int("trainer.checkpoint_every_n_steps", self.checkpoint_every_n_steps, 1)
+        if self.ckpt_path is not None and self.ckpt_path != "auto" and not Path(self.ckpt_path).is_file():
+            raise ValueError(f"trainer.ckpt_path must be 'auto' or an existing checkpoint file, got "
+                             f"{self.ckpt_path!r} (no such file)")
+
 
 @dataclass
 class PlotsConfig:
@@ -138,6 +209,12 @@ class DiscoveryConfig:
     #: Round r >= 2 fine-tunes starting from round r-1's backbone (``true``) or from the
     #: extractor's pretrained weights (``false``); the head is always new.
     warm_start: bool = False
+
+    def __post_init__(self) -> None:
+        """Ranges only; whether the strategy can run several rounds is checked with the strategy
+        (``vpcframe/discovery/options.py``)."""
+        check_int("discovery.rounds", self.rounds, 1)
+        check_bool("discovery.warm_start", self.warm_start)
 
 
 @dataclass

@@ -1,18 +1,16 @@
-"""Checks of the ``discovery`` config section, done before any data is loaded."""
+"""The check of the ``discovery`` section that needs the strategy, done before any data is
+loaded (its ranges are checked by ``DiscoveryConfig`` itself, ``vpcframe/config/schema.py``)."""
 
 from __future__ import annotations
 
 from vpcframe.config.schema import DiscoveryConfig
 from vpcframe.plugins.contracts import Strategy
-from vpcframe.validation import check_bool, check_int
 
 
 def validate_discovery_config(cfg: DiscoveryConfig, strategy: Strategy) -> None:
-    """Raise ValueError naming ``discovery.rounds`` / ``discovery.warm_start`` when out of range,
-    or when ``rounds > 1`` is asked of a strategy that partitions without features (a second
-    round would repeat the first)."""
-    rounds = check_int("discovery.rounds", cfg.rounds, 1)
-    check_bool("discovery.warm_start", cfg.warm_start)
+    """Raise ValueError naming ``discovery.rounds`` when ``rounds > 1`` is asked of a strategy
+    that partitions without features (a second round would repeat the first)."""
+    rounds = cfg.rounds
     if rounds > 1 and not strategy.needs_features:
         name = strategy.config.name or type(strategy).__name__
         raise ValueError(

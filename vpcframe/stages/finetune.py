@@ -16,7 +16,6 @@ from vpcframe.plugins.contracts import Extractor
 from vpcframe.training import checkpoints
 from vpcframe.training.data import PlaceDataModule
 from vpcframe.training.module import PlaceClassifier
-from vpcframe.validation import check_bool, check_int, check_optional_int, check_real
 
 log = logging.getLogger(__name__)
 
@@ -33,26 +32,6 @@ def build_classifier(extractor: Extractor, n_classes: int, model_cfg: ModelConfi
     backbone, feature_dim = extractor.build_backbone()
     return PlaceClassifier(backbone, feature_dim, n_classes, extractor.preprocess, model_cfg,
                            augment=augment)
-
-
-def validate_trainer_config(cfg: TrainerConfig) -> None:
-    """Raise ValueError naming the ``trainer.*`` key that is out of range (before any work).
-
-    Keys passed through to Lightning unchanged (``accelerator``, ``devices``, ``strategy``,
-    ``precision``) are left for Lightning to check when the trainer is built.
-    """
-    check_int("trainer.max_epochs", cfg.max_epochs, 1)
-    check_real("trainer.limit_train_batches", cfg.limit_train_batches, 0.0, 1.0, low_open=True)
-    check_int("trainer.log_every_n_steps", cfg.log_every_n_steps, 1)
-    if cfg.gradient_clip_val is not None:
-        check_real("trainer.gradient_clip_val", cfg.gradient_clip_val, 0.0)
-    check_bool("trainer.deterministic", cfg.deterministic)
-    check_bool("trainer.enable_progress_bar", cfg.enable_progress_bar)
-    check_optional_int("trainer.num_threads", cfg.num_threads, 1)
-    check_optional_int("trainer.checkpoint_every_n_steps", cfg.checkpoint_every_n_steps, 1)
-    if cfg.ckpt_path is not None and cfg.ckpt_path != "auto" and not Path(cfg.ckpt_path).is_file():
-        raise ValueError(f"trainer.ckpt_path must be 'auto' or an existing checkpoint file, got "
-                         f"{cfg.ckpt_path!r} (no such file)")
 
 
 def apply_num_threads(cfg: TrainerConfig) -> None:

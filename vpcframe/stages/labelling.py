@@ -9,7 +9,6 @@ import numpy as np
 from vpcframe.config.schema import GroundTruthConfig
 from vpcframe.groundtruth import ground_truth_labels, match_to_training
 from vpcframe.types import Poses
-from vpcframe.validation import check_real
 
 
 @dataclass(frozen=True)
@@ -27,12 +26,6 @@ class TestGroundTruth:
     @property
     def n_invalid(self) -> int:
         return int((self.labels < 0).sum())
-
-
-def validate_gt_config(gt: GroundTruthConfig) -> None:
-    """Raise ValueError naming the ``gt.*`` key that is out of range."""
-    check_real("gt.max_heading_deg", gt.max_heading_deg, 0.0, 180.0)
-    check_real("gt.max_distance_m", gt.max_distance_m, 0.0, low_open=True)
 
 
 def match_test_images(train: Poses, test: Poses, gt: GroundTruthConfig) -> np.ndarray:

@@ -9,18 +9,7 @@ import pytorch_lightning as pl
 import torch
 from torch.utils.data import DataLoader, Dataset, default_collate
 
-from vpcframe.config.schema import DataConfig
-from vpcframe.validation import check_bool, check_int, check_real
-
-
-def validate_data_config(cfg: DataConfig) -> None:
-    """Raise ValueError naming the ``data.*`` key that is out of range (before any work)."""
-    check_int("data.batch_size", cfg.batch_size, 1)
-    check_int("data.eval_batch_size", cfg.eval_batch_size, 1)
-    check_int("data.feature_batch_size", cfg.feature_batch_size, 1)
-    check_int("data.num_workers", cfg.num_workers, 0)
-    check_real("data.val_fraction", cfg.val_fraction, 0.0, 1.0, high_open=True)
-    check_bool("data.augment", cfg.augment)
+from vpcframe.config.schema import DataConfig, check_val_fraction
 
 
 class LabelledImages(Dataset):
@@ -78,7 +67,7 @@ class TrainValSplit:
 def split_train_val(labels: np.ndarray, val_fraction: float, seed: int) -> TrainValSplit:
     """Seeded random split holding out ``val_fraction`` of the images (at least one per split
     when ``val_fraction > 0`` and there are two or more images)."""
-    check_real("data.val_fraction", val_fraction, 0.0, 1.0, high_open=True)
+    check_val_fraction(val_fraction)
     n = len(labels)
     order = np.random.default_rng(seed).permutation(n)
     n_val = int(round(val_fraction * n))
@@ -105,9 +94,9 @@ class PlaceDataModule(pl.LightningDataModule):
         seed: int = 0,
     ) -> None:
         super().__init__()
-        check_int("data.batch_size", batch_size, 1)
-        check_int("data.eval_batch_size", eval_batch_size, 1)
-        check_int("data.num_workers", num_workers, 0)
+        # The ``data.*`` rules of these arguments (ValueError naming the key); val_fraction's
+        # is checked by split_train_val.
+        DataConfig(batch_size=batch_size, eval_batch_size=eval_batch_size, num_workers=num_workers)
         self.split = split_train_val(train_labels, val_fraction, seed)
         self.train_set = LabelledImages(train_images, train_labels, self.split.train)
         self.val_set = LabelledImages(train_images, train_labels, self.split.val)

@@ -11,27 +11,6 @@ from torch import nn
 
 from vpcframe.config.schema import ModelConfig
 from vpcframe.training.augment import augment_batch
-from vpcframe.validation import check_bool, check_choice, check_int, check_real
-
-OPTIMIZERS = ("adamw", "adam", "sgd")
-SCHEDULERS = ("cosine", "step", "none")
-
-
-def validate_model_config(cfg: ModelConfig) -> None:
-    """Raise ValueError naming the ``model.*`` key that is out of range."""
-    check_choice("model.optimizer", cfg.optimizer, OPTIMIZERS)
-    check_choice("model.scheduler", cfg.scheduler, SCHEDULERS)
-    check_real("model.lr", cfg.lr, 0.0, low_open=True)
-    check_real("model.backbone_lr_scale", cfg.backbone_lr_scale, 0.0)
-    check_real("model.weight_decay", cfg.weight_decay, 0.0)
-    check_real("model.momentum", cfg.momentum, 0.0, 1.0, high_open=True)
-    check_real("model.label_smoothing", cfg.label_smoothing, 0.0, 1.0, high_open=True)
-    check_int("model.step_size_epochs", cfg.step_size_epochs, 1)
-    check_real("model.gamma", cfg.gamma, 0.0, 1.0, low_open=True)
-    check_bool("model.freeze_backbone", cfg.freeze_backbone)
-    if not all(isinstance(prefix, str) and prefix for prefix in cfg.frozen):
-        raise ValueError(f"model.frozen must be a list of non-empty parameter-name prefixes, "
-                         f"got {list(cfg.frozen)!r}")
 
 
 def freeze_parameters(backbone: nn.Module, prefixes: list[str], freeze_all: bool) -> int:
@@ -76,7 +55,6 @@ class PlaceClassifier(pl.LightningModule):
         channels_last: bool = True,
     ) -> None:
         super().__init__()
-        validate_model_config(model_cfg)
         if n_classes < 1:
             raise ValueError(f"the partition must have at least one class, got {n_classes}")
         self.backbone = backbone

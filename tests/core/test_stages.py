@@ -126,3 +126,30 @@ def test_build_parts_fails_fast_on_missing_weights_and_bad_sections(tmp_path):
             parts(["extractor=colorhist", override])
     ok = parts(["extractor=colorhist", "strategy=time", "strategy.K=7"])
     assert ok.strategy.config.K == 7 and set(ok.metrics) == {"sr", "nsr", "loss", "counts", "localization"}
+
+
+def test_a_k_above_the_number_of_images_fails_once_before_any_feature(tmp_path, monkeypatch):
+    """The pipeline checks the strategy's inputs right after the sessions load, before the
+    extractor runs; the strategy does not check them a second time."""
+    from hydra import compose, initialize_config_module
+
+    from vpcframe.config.store import register_configs
+    from vpcframe.pipeline import build_parts, run_experiment
+    from vpcframe.strategies import base
+
+    register_configs(get_registry())
+    with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
+        cfg = compose(config_name="config", overrides=[
+            "extractor=colorhist", "strategy=location_appearance", "strategy.K=25",
+            "strategy.n_appearance=2", f"paths.outputs={tmp_path}", "plots.enabled=false"])
+    parts = build_parts(cfg)
+    parts.dataset = PairDataset(SessionPair(straight_session("a", 20), straight_session("b", 5)))
+    parts.extractor = CountingExtractor(parts.extractor)
+    checks = []
+    rule = base.require_at_most_images
+    monkeypatch.setattr(base, "require_at_most_images",
+                        lambda *args: (checks.append(args), rule(*args)))
+    with pytest.raises(ValueError) as info:
+        run_experiment(cfg, parts, tmp_path / "job")
+    assert str(info.value) == "strategy.K must be <= the number of training images (20), got 25"
+    assert parts.extractor.builds == 0 and checks == [("K", 25, 20)]

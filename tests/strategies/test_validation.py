@@ -98,19 +98,62 @@ def test_img_min_above_the_number_of_images_is_rejected():
         strategy.check_inputs(4)
 
 
-def test_partition_checks_inputs_too():
+def test_partition_checks_the_session():
     strategy = TimeStrategy(IntervalConfig(K=5))
-    with pytest.raises(ValueError, match=r"strategy\.K"):
-        strategy.partition(along_x([0, 1, 2]), None, 0)
     with pytest.raises(ValueError, match="at least one training image"):
         strategy.partition(along_x([]), None, 0)
 
 
-def test_a_config_changed_after_creation_is_validated_by_the_strategy():
-    cfg = IntervalConfig(K=3)
-    cfg.K = 0
-    with pytest.raises(ValueError, match=r"strategy\.K"):
-        TimeStrategy(cfg)
+def test_a_strategy_takes_its_config_as_validated_on_construction():
+    with pytest.raises(ValueError, match=r"^strategy\.K must be an integer >= 1, got 0$"):
+        TimeStrategy(IntervalConfig(K=0))
+    with pytest.raises(TypeError, match="TimeStrategy needs a IntervalConfig"):
+        TimeStrategy(AdaptiveCellsConfig())
+
+
+COUNTS = {"time": ("K",), "location": ("K",), "time_appearance": ("K", "n_appearance"),
+          "location_appearance": ("K", "n_appearance"), "appearance_graph": ("K",),
+          "adaptive_cells": ("img_min",), "grid_heading": ()}
+
+
+def test_counts_cover_every_built_in_strategy():
+    registry = get_registry()
+    built_in = {name for name in registry.names("strategy")
+                if registry.distribution("strategy", name).startswith("vpcframe==")}
+    assert built_in == set(COUNTS)
+
+
+@pytest.mark.parametrize("name", sorted(COUNTS))
+def test_every_count_is_checked_by_the_one_shared_rule_once(name, monkeypatch):
+    """check_inputs of every built-in strategy goes through require_at_most_images (the public
+    helper of vpcframe.api), and partition does not check again (the pipeline calls
+    check_inputs once, before features)."""
+    from vpcframe import api
+    from vpcframe.strategies import base
+
+    assert api.require_at_most_images is base.require_at_most_images
+    calls = []
+    monkeypatch.setattr(base, "require_at_most_images",
+                        lambda count, value, n: calls.append((count, value, n)))
+    strategy = get_registry().create("strategy", {"name": name})
+    strategy.check_inputs(300)
+    assert calls == [(count, getattr(strategy.config, count), 300) for count in COUNTS[name]]
+    calls.clear()
+    features = np.random.default_rng(0).normal(size=(300, 8)).astype(np.float32)
+    strategy.partition(along_x(np.arange(0, 300, 1.0)), features if strategy.needs_features else None, 0)
+    assert calls == []
+
+
+@pytest.mark.parametrize("name", K_STRATEGIES)
+def test_k_has_one_message_for_each_bound(name):
+    registry = get_registry()
+    with pytest.raises(ValueError) as low:
+        registry.create("strategy", {"name": name, "K": 0})
+    assert str(low.value) == "strategy.K must be an integer >= 1, got 0"
+    with pytest.raises(ValueError) as high:
+        registry.create("strategy", {"name": name, "K": 30, "n_appearance": 2}
+                        if name in APPEARANCE else {"name": name, "K": 30}).check_inputs(20)
+    assert str(high.value) == "strategy.K must be <= the number of training images (20), got 30"
 
 
 def test_defaults_are_valid_and_partition_a_small_world():

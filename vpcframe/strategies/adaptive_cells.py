@@ -51,6 +51,8 @@ class AdaptiveCellsConfig(StrategyConfig):
     min_cell_m: float = 1.0
     small_classes: str = "merge"
     sector_cost_m: float = 10.0
+    #: Count fields that must not exceed the number of training images.
+    at_most_images: ClassVar[tuple[str, ...]] = ("img_min",)
 
     def __post_init__(self) -> None:
         check_int(key("img_max"), self.img_max, 1)
@@ -70,13 +72,6 @@ class AdaptiveCellsStrategy(PartitionStrategy):
 
     config_class: ClassVar[type[AdaptiveCellsConfig]] = AdaptiveCellsConfig
     needs_features: ClassVar[bool] = False
-
-    def check_inputs(self, n_images: int) -> None:
-        if self.config.img_min > n_images:
-            raise ValueError(
-                f"{key('img_min')} must be <= the number of training images ({n_images}), "
-                f"got {self.config.img_min}"
-            )
 
     def _labels(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         cfg: AdaptiveCellsConfig = self.config

@@ -26,7 +26,7 @@ from typing import ClassVar, Optional
 import numpy as np
 from scipy import sparse
 
-from vpcframe.strategies.base import CountConfig, PartitionStrategy, key, require_at_most_images
+from vpcframe.strategies.base import CountConfig, PartitionStrategy, key
 from vpcframe.strategies.embedding import embed
 from vpcframe.strategies.labels import relabel_first_appearance
 from vpcframe.strategies.progress import stages
@@ -128,9 +128,6 @@ class AppearanceGraphStrategy(PartitionStrategy):
 
     config_class: ClassVar[type[AppearanceGraphConfig]] = AppearanceGraphConfig
     needs_features: ClassVar[bool] = True
-
-    def check_inputs(self, n_images: int) -> None:
-        require_at_most_images("K", self.config.K, n_images)
 
     def _labels(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         cfg: AppearanceGraphConfig = self.config

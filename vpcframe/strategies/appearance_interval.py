@@ -20,7 +20,7 @@ from typing import ClassVar, Optional
 
 import numpy as np
 
-from vpcframe.strategies.base import CountConfig, PartitionStrategy, key, require_at_most_images
+from vpcframe.strategies.base import CountConfig, PartitionStrategy, key
 from vpcframe.strategies.cues import cue_values, equal_intervals
 from vpcframe.strategies.embedding import embed
 from vpcframe.strategies.kmeans import KMEANS_ALGORITHMS, choose_algorithm, kmeans_labels
@@ -64,6 +64,7 @@ class AppearanceIntervalConfig(CountConfig):
     minibatch_above: int = 10000
     n_init: int = 3
     max_iter: int = 100
+    at_most_images: ClassVar[tuple[str, ...]] = ("K", "n_appearance")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -118,10 +119,6 @@ class _AppearanceIntervalStrategy(PartitionStrategy):
     config_class: ClassVar[type[AppearanceIntervalConfig]] = AppearanceIntervalConfig
     needs_features: ClassVar[bool] = True
     cue: ClassVar[str] = ""
-
-    def check_inputs(self, n_images: int) -> None:
-        require_at_most_images("K", self.config.K, n_images)
-        require_at_most_images("n_appearance", self.config.n_appearance, n_images)
 
     def _labels(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         cfg: AppearanceIntervalConfig = self.config

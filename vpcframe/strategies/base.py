@@ -1,6 +1,11 @@
 """Shared machinery of the built-in strategies: the count parameter ``K``, the check against
 the number of images, and a template ``partition``.
 
+The rule of ``strategy.K`` lives here, once: :class:`CountConfig` checks that it is an integer
+>= 1 when the config is constructed, and :meth:`PartitionStrategy.check_inputs` checks it (and
+every other count its config names in ``at_most_images``) against the number of
+training images with :func:`require_at_most_images`, the public helper plugins use too.
+
 Parameters are checked with :mod:`vpcframe.validation` under their command-line key
 (``key("K") == "strategy.K"``), so every message reads e.g.
 ``"strategy.K must be an integer >= 1, got 0"``.
@@ -10,10 +15,11 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from vpcframe.plugins.contracts import Strategy, StrategyConfig, check_labels
+from vpcframe.plugins.contracts import Strategy, StrategyConfig
 from vpcframe.types import Poses
 from vpcframe.validation import check_int, is_int
 
@@ -27,7 +33,9 @@ def key(name: str) -> str:
 
 
 def require_at_most_images(name: str, value: int, n_images: int) -> None:
-    """Raise ``ValueError`` if the count parameter ``value`` exceeds the number of images."""
+    """Raise ``ValueError`` if the count parameter ``value`` exceeds the number of images: the
+    one rule (and message) for ``strategy.K`` and the other counts, e.g.
+    ``"strategy.K must be <= the number of training images (10), got 11"``."""
     if value > n_images:
         raise ValueError(
             f"{key(name)} must be <= the number of training images ({n_images}), got {value}"
@@ -44,21 +52,27 @@ class CountConfig(StrategyConfig):
     """
 
     K: int = 50
+    #: Count fields that must not exceed the number of training images (a subclass adds its own).
+    at_most_images: ClassVar[tuple[str, ...]] = ("K",)
 
     def __post_init__(self) -> None:
         check_int(key("K"), self.K, 1)
 
 
 class PartitionStrategy(Strategy):
-    """Base of the built-in strategies: checks inputs and output around :meth:`_labels`.
+    """Base of the built-in strategies: input checks around :meth:`_labels`.
 
-    :meth:`partition` validates the poses and features (shape, finiteness), calls
-    :meth:`check_inputs`, then :meth:`_labels`, and verifies that the result honours the
-    contract (``(N,)`` int64, contiguous ``0..C-1``). A third-party strategy may subclass it
-    too and implement only :meth:`_labels`.
+    :meth:`check_inputs` refuses counts above the number of images (the fields the config
+    names in its ``at_most_images`` class attribute, ``("K",)`` for a :class:`CountConfig`); the
+    pipeline calls it once, right after the sessions load and
+    before any features are extracted. :meth:`partition` validates the poses and features
+    (shape, finiteness) and calls :meth:`_labels`; the pipeline enforces the label contract on
+    the result (:func:`vpcframe.plugins.contracts.check_labels`, in
+    ``vpcframe/stages/partition.py``). A third-party strategy may subclass it too and implement
+    only :meth:`_labels`.
 
-    The constructor takes an instance of :attr:`config_class` and (re)runs its
-    ``__post_init__`` checks, so a config mutated after creation is still validated up front.
+    The constructor takes an instance of :attr:`config_class`, which validated its parameters
+    when it was constructed (``__post_init__``).
     """
 
     def __init__(self, config: StrategyConfig) -> None:
@@ -67,13 +81,18 @@ class PartitionStrategy(Strategy):
                 f"{type(self).__name__} needs a {self.config_class.__name__}, "
                 f"got {type(config).__name__}"
             )
-        post_init = getattr(config, "__post_init__", None)
-        if post_init is not None:
-            post_init()
         super().__init__(config)
+
+    def check_inputs(self, n_images: int) -> None:
+        """Raise ``ValueError`` if a count of the config's ``at_most_images`` exceeds ``n_images``."""
+        for name in getattr(self.config, "at_most_images", ()):
+            require_at_most_images(name, getattr(self.config, name), n_images)
 
     def partition(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         """``(N,)`` int64 labels contiguous ``0..C-1``, deterministic for ``seed``.
+
+        :meth:`check_inputs` is not repeated here: the pipeline calls it before the features
+        are extracted (call it first when partitioning by hand).
 
         Args:
             poses: the training poses, sorted by time, N >= 1.
@@ -86,13 +105,11 @@ class PartitionStrategy(Strategy):
             raise ValueError("a partition needs at least one training image, got 0")
         if not is_int(seed):
             raise ValueError(f"seed must be an integer, got {seed!r}")
-        self.check_inputs(n)
         if not (np.all(np.isfinite(poses.xy)) and np.all(np.isfinite(poses.yaw))):
             raise ValueError("poses.xy and poses.yaw must be finite")
         if self.needs_features:
             features = _check_features(features, n)
-        labels = self._labels(poses, features, int(seed) % (2**32))
-        return check_labels(labels, n, self.config.name or type(self).__name__)
+        return self._labels(poses, features, int(seed) % (2**32))
 
     @abstractmethod
     def _labels(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:

@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from vpcframe.strategies.base import CountConfig, PartitionStrategy, require_at_most_images
+from vpcframe.strategies.base import CountConfig, PartitionStrategy
 from vpcframe.strategies.cues import cue_values, equal_intervals
 from vpcframe.strategies.labels import relabel_first_appearance
 from vpcframe.types import Poses
@@ -35,9 +35,6 @@ class _IntervalStrategy(PartitionStrategy):
     config_class: ClassVar[type[IntervalConfig]] = IntervalConfig
     needs_features: ClassVar[bool] = False
     cue: ClassVar[str] = ""
-
-    def check_inputs(self, n_images: int) -> None:
-        require_at_most_images("K", self.config.K, n_images)
 
     def _labels(self, poses: Poses, features: np.ndarray | None, seed: int) -> np.ndarray:
         index = equal_intervals(cue_values(poses, self.cue), self.config.K)

@@ -48,22 +48,12 @@ def kmeans_labels(
     with warnings.catch_warnings():
         # duplicated rows (a robot standing still) make "fewer distinct clusters" warnings
         warnings.simplefilter("ignore", ConvergenceWarning)
+        common = {"n_clusters": n_clusters, "n_init": n_init, "max_iter": max_iter,
+                  "random_state": seed}
         if algorithm == "full":
-            model = KMeans(
-                n_clusters=n_clusters,
-                n_init=n_init,
-                max_iter=max_iter,
-                random_state=seed,
-                copy_x=not may_modify,
-            )
+            model = KMeans(**common, copy_x=not may_modify)
         elif algorithm == "minibatch":
-            model = MiniBatchKMeans(
-                n_clusters=n_clusters,
-                n_init=n_init,
-                max_iter=max_iter,
-                batch_size=batch_size,
-                random_state=seed,
-            )
+            model = MiniBatchKMeans(**common, batch_size=batch_size)
         else:
             raise ValueError(f"algorithm must be 'full' or 'minibatch', got {algorithm!r}")
         labels = model.fit_predict(x)

@@ -142,3 +142,39 @@ def test_a_bad_override_fails_in_build_parts_with_one_line_before_any_work(
     text = str(info.value)
     assert text.startswith(f"{section}.{key} {message}") and "\n" not in text, text
     assert not any(tmp_path.iterdir())  # nothing generated, cached or loaded
+
+
+_SEEN: list[int] = []
+
+
+@dataclasses.dataclass
+class _Recorder:
+    """Records the value each construction's ``__post_init__`` saw."""
+
+    name: str = ""
+    value: int = 1
+
+    def __post_init__(self) -> None:
+        _SEEN.append(self.value)
+
+
+def test_sections_and_plugin_configs_are_checked_once_with_the_final_values():
+    """Hydra's ``OmegaConf.structured`` does not construct the dataclass; ``to_object`` does,
+    once, with the merged values: the check never sees a default that was overridden."""
+    from vpcframe.pipeline import _section
+    from vpcframe.plugins.contracts import Strategy
+    from vpcframe.plugins.registry import to_plugin_config
+
+    class RecordingStrategy(Strategy):
+        config_class = _Recorder
+
+        def partition(self, poses, features, seed):
+            raise NotImplementedError
+
+    _SEEN.clear()
+    section = _section(OmegaConf.create({"sec": {"value": 7}}), "sec", _Recorder)
+    assert (section.value, _SEEN) == (7, [7])
+    _SEEN.clear()
+    config = to_plugin_config(RecordingStrategy, OmegaConf.create({"name": "rec", "value": 5}),
+                              prefix="strategy")
+    assert (config.value, _SEEN) == (5, [5])

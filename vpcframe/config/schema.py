@@ -150,10 +150,16 @@ class ModelConfig:
 class TrainerConfig:
     """Arguments of ``pytorch_lightning.Trainer`` (the ``trainer`` config group sets presets)."""
 
+    #: ``cpu``, ``gpu``, ``auto``, ...; with ``devices``, ``strategy`` and ``precision``, passed
+    #: to Lightning unchanged (Lightning checks them when the trainer is built).
     accelerator: str = "cpu"
+    #: Number of devices (or a list of device ids).
     devices: Any = 1
+    #: Lightning's distribution strategy (``auto``, ``ddp``, ...), not the partitioning one.
     strategy: str = "auto"
+    #: ``32-true``, ``16-mixed``, ``bf16-mixed``, ...
     precision: str = "32-true"
+    #: Epochs of fine-tuning (integer >= 1).
     max_epochs: int = 1
     #: Fraction of the training batches used per epoch, in (0, 1] (for quick checks).
     limit_train_batches: float = 1.0

@@ -4,9 +4,11 @@ A plugin is a class registered under an entry-point group (see :mod:`vpcframe.pl
 It declares ``config_class``, a dataclass derived from the kind's base config; the registry puts
 that dataclass into Hydra's ConfigStore under the matching config group, so that
 ``strategy=<entry-point name>`` works with no yaml. The class is constructed with one instance of
-its config (``Plugin(config)``) and must validate every parameter in ``__init__`` (or in the
-config's ``__post_init__``), raising :class:`ValueError` that names the parameter, before any
-expensive work happens.
+its config (``Plugin(config)``). Parameters are validated where the config is defined, in the
+config's ``__post_init__`` (the registry builds the dataclass once, with the final merged values,
+``vpcframe/plugins/registry.py`` ``to_plugin_config``), raising :class:`ValueError` that names
+the parameter, before any expensive work happens; ``__init__`` is for what needs more than the
+values (a file that must exist, say).
 
 A plugin class may set ``plugin_api_version`` (an int) to the :data:`vpcframe.api.PLUGIN_API_VERSION`
 it was written for; the registry then refuses to load it under another API version.

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import time
+
 import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
@@ -141,3 +145,54 @@ def test_score_prefixes_and_rejects_duplicate_keys():
     with pytest.raises(RuntimeError, match="test/x"):
         score({"a": Fixed({"x": 1}), "b": Fixed({"x": 2})}, None)
     assert "test/x" in format_metrics({"test/x": 0.5})
+
+
+def ended(uri: str, run_id: str) -> tuple[str, bool]:
+    info = MlflowClient(uri).get_run(run_id).info
+    return info.status, info.end_time is not None and info.end_time >= info.start_time
+
+
+def test_job_run_context_ends_finished_or_failed(tmp_path):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    with start_job_run(uri, "ctx", "ok") as run:
+        assert ended(uri, run.run_id) == ("RUNNING", False) and run.status is None
+    assert ended(uri, run.run_id) == ("FINISHED", True) and run.status == "FINISHED"
+    with pytest.raises(ValueError, match="boom"):  # the exception goes on
+        with start_job_run(uri, "ctx", "crash") as run:
+            raise ValueError("boom")
+    assert ended(uri, run.run_id) == ("FAILED", True)
+    with start_job_run(uri, "ctx", "judged") as run:  # ended inside the block: kept
+        run.end("FAILED")
+    assert ended(uri, run.run_id) == ("FAILED", True)
+
+
+def test_job_run_context_ends_killed_on_interruptions(tmp_path):
+    from pytorch_lightning.utilities.exceptions import SIGTERMException
+
+    from vpcframe.cli.signals import JobInterrupted
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    for exc in (JobInterrupted(signal.SIGINT), KeyboardInterrupt(), SIGTERMException()):
+        with pytest.raises(type(exc)):
+            with start_job_run(uri, "ctx", type(exc).__name__) as run:
+                raise exc
+        assert ended(uri, run.run_id) == ("KILLED", True), type(exc).__name__
+
+
+def test_job_run_context_ends_killed_on_a_real_sigterm(tmp_path):
+    from vpcframe.cli import signals
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    saved = {s: signal.getsignal(s) for s in signals.HANDLED}
+    try:
+        assert signals.install()
+        with pytest.raises(signals.JobInterrupted) as caught:
+            with start_job_run(uri, "ctx", "signalled") as run:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(5)  # the handler raises before this ends
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)
+    assert caught.value.signum == signal.SIGTERM
+    assert ended(uri, run.run_id) == ("KILLED", True)
+

@@ -1,5 +1,6 @@
 """One MLflow run per Hydra job: created up front (so DDP ranks and the Lightning logger share
-it), always ended, FAILED when the job raises."""
+it) and always ended: :class:`JobRun` is a context manager that ends its run FINISHED, FAILED
+or KILLED (:func:`run_status`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from types import TracebackType
 from typing import Any, Iterable, Mapping
 
 from mlflow.entities import Metric, Param, RunTag
@@ -103,14 +105,44 @@ def source_git_commit() -> str | None:
     return out.stdout.strip() or None
 
 
+def run_status(exc: BaseException | None) -> str:
+    """The status a run ends with when ``exc`` ends its block (``None``: the block completed).
+
+    ``FINISHED`` without an exception; ``FAILED`` for an ``Exception`` (the code failed);
+    ``KILLED`` for any other ``BaseException``: the process is being stopped, not failing --
+    :class:`vpcframe.cli.signals.JobInterrupted` (what SIGTERM / SIGINT raise in a job),
+    ``KeyboardInterrupt``, and ``SystemExit``, which includes Lightning's ``SIGTERMException``
+    and Lightning's ``sys.exit(1)`` after a ``KeyboardInterrupt`` in ``fit``.
+    """
+    if exc is None:
+        return "FINISHED"
+    return "FAILED" if isinstance(exc, Exception) else "KILLED"
+
+
 @dataclass
 class JobRun:
-    """Handle of a job's MLflow run."""
+    """Handle of a job's MLflow run (status RUNNING until it is ended).
+
+    As a context manager it owns the run's end: leaving the ``with`` block ends the run with
+    :func:`run_status` of the exception that leaves it (``FINISHED`` when none does), unless
+    the block ended it already (:meth:`end`, e.g. a sweep's parent judged by its children).
+    The exception goes on. ``status`` is the status the run was ended with (``None`` while
+    it runs).
+    """
 
     client: MlflowClient
     run_id: str
     experiment_id: str
     tracking_uri: str
+    status: str | None = None
+
+    def __enter__(self) -> JobRun:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if self.status is None:
+            self.end(run_status(exc))
 
     def log_params(self, params: Mapping[str, str]) -> None:
         items = [Param(k, v) for k, v in params.items()]
@@ -137,8 +169,9 @@ class JobRun:
             self.log_artifact(path, artifact_path)
 
     def end(self, status: str) -> None:
-        """Terminate the run with ``FINISHED``, ``FAILED`` or ``KILLED``."""
+        """Terminate the run with ``FINISHED``, ``FAILED`` or ``KILLED`` (sets its end time)."""
         self.client.set_terminated(self.run_id, status)
+        self.status = status
 
 
 def start_job_run(

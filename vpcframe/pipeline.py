@@ -1,16 +1,21 @@
-"""The experiment: load sessions → features → partition → labelled data → fine-tune → evaluate
-→ log. Each stage is a plain function in :mod:`vpcframe.stages`; this module wires them, writes
-the job's output folder and mirrors everything into the job's MLflow run."""
+"""The experiment, in the order of the method: load the sessions → appearance features →
+partition → ground truth → fine-tune → evaluate (:func:`run_experiment`), returning an
+:class:`ExperimentResult`. Each stage is a function of :mod:`vpcframe.stages` (partition ...
+evaluate run once per discovery round, :func:`vpcframe.discovery.run_rounds`).
+
+What the finished experiment leaves in its job folder and its MLflow run (``metrics.json``,
+``per_class.csv``, plots) is written afterwards from that result, by
+:func:`vpcframe.tracking.experiment.record_experiment`; what reaches the run while it goes
+is listed in :func:`run_experiment`."""
 
 from __future__ import annotations
 
-import json
 import logging
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytorch_lightning as pl
 from omegaconf import DictConfig, OmegaConf
 
@@ -19,23 +24,25 @@ from vpcframe.config.schema import (
     DiscoveryConfig,
     GroundTruthConfig,
     ModelConfig,
+    PathsConfig,
+    PlotsConfig,
     TrainerConfig,
 )
-from vpcframe.discovery import RoundInputs, run_rounds, validate_discovery_config
+from vpcframe.discovery import RoundInputs, RoundResult, run_rounds, validate_discovery_config
 from vpcframe.discovery.tracking import RoundTracker, partition_metrics
-from vpcframe.plugins.contracts import Dataset, Extractor, Metric, Strategy
+from vpcframe.plugins.contracts import Dataset, EvalContext, Extractor, Metric, Strategy
 from vpcframe.plugins.registry import PluginRegistry, get_registry
-from vpcframe.stages.features import appearance_features
 from vpcframe.stages.finetune import (
     apply_num_threads,
     validate_trainer_config,
 )
 from vpcframe.stages.labelling import match_test_images, validate_gt_config
 from vpcframe.stages.sessions import load_sessions
-from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import JobRun
+from vpcframe.tracking.progress import StageClock
 from vpcframe.training.data import validate_data_config
 from vpcframe.training.module import validate_model_config
+from vpcframe.types import Session
 
 log = logging.getLogger(__name__)
 
@@ -53,11 +60,16 @@ class ExperimentParts:
     model: ModelConfig
     trainer: TrainerConfig
     discovery: DiscoveryConfig
+    #: ``seed``: seeds Lightning (and its workers), the partition and the plots' samples.
+    seed: int
+    paths: PathsConfig
+    plots: PlotsConfig
 
 
 def _section(cfg: DictConfig, key: str, cls: type) -> Any:
-    node = cfg.get(key)
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), node or {}))
+    node = cfg.get(key)  # resolved here: its interpolations may point outside it (paths.cache)
+    values = OmegaConf.to_container(node, resolve=True) if node is not None else {}
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), values))
 
 
 def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> ExperimentParts:
@@ -76,6 +88,9 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
         model=_section(cfg, "model", ModelConfig),
         trainer=_section(cfg, "trainer", TrainerConfig),
         discovery=_section(cfg, "discovery", DiscoveryConfig),
+        seed=int(cfg.seed),
+        paths=_section(cfg, "paths", PathsConfig),
+        plots=_section(cfg, "plots", PlotsConfig),
     )
     validate_discovery_config(parts.discovery, parts.strategy)
     validate_gt_config(parts.gt)
@@ -86,19 +101,48 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
     return parts
 
 
-class _StageClock:
-    """Logs ``[i/n] stage`` lines with elapsed seconds (progress of the whole run)."""
+@dataclass
+class ExperimentResult:
+    """What one experiment produced (:func:`run_experiment`).
 
-    STAGES = ("load sessions", "appearance features", "partition", "ground truth",
-              "fine-tune", "evaluate", "plots and artifacts")
+    Attributes:
+        metrics: the final round's ``test/<key>`` (metric plugins) and ``partition/<key>``
+            values: the printed results table, ``metrics.json``, the sweeper's objective.
+        rounds: every round, in order (one for ``discovery.rounds=1``); the last is the result.
+        history: one row per round (``round``, ``partition/*``, ``discovery/*``, ``test/*``),
+            the rows of ``discovery.csv``.
+        data_info: the ``data/*`` values: ``data/train_images``, ``data/test_images`` and each
+            session's numeric ``info`` as ``data/<role>_<key>``.
+        train: the training session (``N`` images); test: the test session (``M`` images).
+        features: ``(N, D)`` float32 appearance descriptors round 1 partitioned with, or
+            ``None`` for a strategy that needs none.
+        job_dir: the job's output folder.
+        seed: the run's seed (``ExperimentParts.seed``).
+        title: the strategy's name (title of the plots).
+        started: ``time.perf_counter()`` when the run started (the progress clock's zero).
+    """
 
-    def __init__(self) -> None:
-        self.t0 = time.perf_counter()
+    metrics: dict[str, float]
+    rounds: list[RoundResult]
+    history: list[dict[str, float]]
+    data_info: dict[str, float]
+    train: Session
+    test: Session
+    features: np.ndarray | None
+    job_dir: Path
+    seed: int
+    title: str
+    started: float
 
-    def start(self, stage: str, note: str = "") -> None:
-        i = self.STAGES.index(stage) + 1
-        log.info("[%d/%d] %s%s (t=%.0fs)", i, len(self.STAGES), stage, f", {note}" if note else "",
-                 time.perf_counter() - self.t0)
+    @property
+    def final(self) -> RoundResult:
+        """The last round (the experiment's result)."""
+        return self.rounds[-1]
+
+    @property
+    def ctx(self) -> EvalContext:
+        """The final round's evaluation context (logits, ground truth, class geometry)."""
+        return self.final.ctx
 
 
 def format_metrics(metrics: dict[str, float]) -> str:
@@ -106,6 +150,78 @@ def format_metrics(metrics: dict[str, float]) -> str:
     width = max(len(k) for k in metrics)
     lines = [f"  {k:<{width}}  {v:.6g}" for k, v in sorted(metrics.items())]
     return "\n".join(["results:", *lines])
+
+
+def run_experiment(parts: ExperimentParts, job_dir: Path,
+                   run: JobRun | None = None) -> ExperimentResult:
+    """Run one experiment; return its :class:`ExperimentResult` (and print its results table).
+
+    Logs the run's progress (``[1/7] load sessions`` ... ``[6/7] evaluate``). Writes into
+    ``job_dir`` what the stages leave as they go: the checkpoints, ``partition.csv`` (and
+    ``rounds/<r>/``), the partition map with ``parts.plots.enabled``. With ``run``, the records
+    that belong to the time they happen reach it as they happen, through callbacks: the
+    ``data/*`` values once the sessions are loaded, each round's ``partition/*`` and
+    ``test/*`` values and partition (:class:`vpcframe.discovery.tracking.RoundTracker`), the
+    Lightning ``train/`` and ``val/`` curves. Nothing else is logged: the records of the
+    finished run are :func:`vpcframe.tracking.experiment.record_experiment`'s.
+    """
+    job_dir = Path(job_dir)
+    cache_dir = Path(parts.paths.cache).expanduser().resolve()
+    pl.seed_everything(parts.seed, workers=True, verbose=False)
+    apply_num_threads(parts.trainer)
+    clock = StageClock()
+
+    clock.start("load sessions")
+    sessions = load_sessions(parts.dataset, parts.extractor.input_size, cache_dir)
+    train, test = sessions.train, sessions.test
+    parts.strategy.check_inputs(len(train))
+
+    clock.start("appearance features")
+    features = _appearance_features(parts, train, cache_dir)
+
+    title = parts.strategy.config.name
+    tracker = RoundTracker(parts.discovery.rounds, train, job_dir, run, parts.plots.enabled,
+                           title=title)
+    info = _data_info(train, test)
+    tracker.sessions_loaded(info)
+    inputs = RoundInputs(
+        strategy=parts.strategy, extractor=parts.extractor, metrics=parts.metrics, train=train,
+        test=test, match=match_test_images(train.poses, test.poses, parts.gt), data=parts.data,
+        model=parts.model, trainer=parts.trainer, discovery=parts.discovery, seed=parts.seed,
+        cache_dir=cache_dir, job_dir=job_dir)
+    rounds = run_rounds(inputs, features, tracker, make_logger=lambda index: _logger(run),
+                        on_stage=clock.start)  # partition ... evaluate, once per round
+
+    final = rounds[-1]
+    result = ExperimentResult(
+        metrics={**final.metrics, **partition_metrics(final.partition)}, rounds=rounds,
+        history=tracker.history, data_info=info, train=train, test=test, features=features,
+        job_dir=job_dir, seed=parts.seed, title=title, started=clock.t0)
+    print(format_metrics(result.metrics), flush=True)
+    return result
+
+
+def _appearance_features(parts: ExperimentParts, train: Session,
+                         cache_dir: Path) -> np.ndarray | None:
+    """``(N, D)`` float32 descriptors of ``train`` (from the feature cache) if the strategy
+    needs them, else ``None`` (and no network is built)."""
+    if not parts.strategy.needs_features:
+        log.info("strategy %r needs no appearance features: none computed",
+                 parts.strategy.config.name)
+        return None
+    from vpcframe.features.cache import compute_descriptors
+
+    return compute_descriptors(parts.extractor, train, cache_dir,
+                               batch_size=parts.data.feature_batch_size,
+                               num_workers=parts.data.num_workers)
+
+
+def _data_info(train: Session, test: Session) -> dict[str, float]:
+    """The ``data/*`` values of :attr:`ExperimentResult.data_info`."""
+    info = {f"data/{role}_{k}": float(v) for role, s in (("train", train), ("test", test))
+            for k, v in s.info.items() if isinstance(v, (int, float))}
+    info.update({"data/train_images": len(train), "data/test_images": len(test)})
+    return info
 
 
 def _logger(run: JobRun | None):
@@ -117,67 +233,4 @@ def _logger(run: JobRun | None):
     return SharedRunMLFlowLogger(run.tracking_uri, run.run_id)
 
 
-def run_experiment(cfg: DictConfig, parts: ExperimentParts, job_dir: Path,
-                   run: JobRun | None = None) -> dict[str, float]:
-    """Run one experiment; return every logged metric (``test/...`` and ``partition/...``)."""
-    job_dir = Path(job_dir)
-    cache_dir = Path(cfg.paths.cache).expanduser().resolve()
-    seed = int(cfg.seed)
-    pl.seed_everything(seed, workers=True, verbose=False)
-    apply_num_threads(parts.trainer)
-    clock = _StageClock()
-
-    clock.start("load sessions")
-    sessions = load_sessions(parts.dataset, parts.extractor.input_size, cache_dir)
-    train, test = sessions.train, sessions.test
-    parts.strategy.check_inputs(len(train))
-    info = {f"data/{role}_{k}": float(v) for role, s in (("train", train), ("test", test))
-            for k, v in s.info.items() if isinstance(v, (int, float))}
-    info.update({"data/train_images": len(train), "data/test_images": len(test)})
-
-    clock.start("appearance features")
-    features = appearance_features(parts.strategy, parts.extractor, train, cache_dir,
-                                   batch_size=parts.data.feature_batch_size,
-                                   num_workers=parts.data.num_workers)
-    if features is None:
-        log.info("strategy %r needs no appearance features: none computed",
-                 parts.strategy.config.name)
-
-    if run is not None:
-        run.log_metrics(info)
-    inputs = RoundInputs(
-        strategy=parts.strategy, extractor=parts.extractor, metrics=parts.metrics, train=train,
-        test=test, match=match_test_images(train.poses, test.poses, parts.gt), data=parts.data,
-        model=parts.model, trainer=parts.trainer, discovery=parts.discovery, seed=seed,
-        cache_dir=cache_dir, job_dir=job_dir)
-    tracker = RoundTracker(parts.discovery.rounds, train, job_dir, run, bool(cfg.plots.enabled),
-                           title=parts.strategy.config.name)
-    results = run_rounds(inputs, features, tracker, make_logger=lambda index: _logger(run),
-                         on_stage=clock.start)  # partition ... evaluate, once per round
-    final = results[-1]
-    ctx, test_metrics = final.ctx, final.metrics
-    all_metrics = {**test_metrics, **partition_metrics(final.partition)}
-    print(format_metrics(all_metrics), flush=True)
-
-    clock.start("plots and artifacts")
-    (job_dir / "metrics.json").write_text(json.dumps(all_metrics, indent=2, sort_keys=True))
-    from vpcframe.metrics.per_class import per_class_table
-
-    per_class_csv = job_dir / names.PER_CLASS_ARTIFACT
-    per_class_table(ctx).to_csv(per_class_csv, index=False)
-    artifacts = [(job_dir / "metrics.json", None), (per_class_csv, None)]
-    tracker.finish()
-    if cfg.plots.enabled:
-        from vpcframe.plots.evaluation import write_evaluation_plots
-
-        for png in write_evaluation_plots(job_dir / "plots", ctx, train, test, seed=seed,
-                                          gallery_classes=cfg.plots.gallery_classes):
-            artifacts.append((Path(png), "plots"))
-    if run is not None:
-        for path, artifact_path in artifacts:
-            run.log_artifact(path, artifact_path)
-    log.info("done in %.0fs; outputs in %s", time.perf_counter() - clock.t0, job_dir)
-    return all_metrics
-
-
-__all__ = ["ExperimentParts", "build_parts", "run_experiment", "format_metrics"]
+__all__ = ["ExperimentParts", "ExperimentResult", "build_parts", "run_experiment", "format_metrics"]

@@ -11,7 +11,6 @@ import pytest
 from vpcframe.config.schema import GroundTruthConfig
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
 from vpcframe.plugins.registry import get_registry
-from vpcframe.stages.features import appearance_features
 from vpcframe.stages.labelling import label_test_images, match_test_images, validate_gt_config
 from vpcframe.stages.partition import partition_training
 from vpcframe.stages.sessions import load_sessions
@@ -45,33 +44,6 @@ def test_load_sessions_passes_size_and_cache_and_rejects_empty(tmp_path):
     empty = PairDataset(SessionPair(straight_session("a", 10), straight_session("b", 0)))
     with pytest.raises(ValueError, match="test session 'b' has no images"):
         load_sessions(empty, 64, tmp_path)
-
-
-class CountingExtractor:
-    """Wraps a real extractor and counts descriptor-model builds (= extraction passes)."""
-
-    def __init__(self, inner):
-        self.inner, self.builds = inner, 0
-
-    def __getattr__(self, name):
-        return getattr(self.inner, name)
-
-    def build_descriptor_model(self):
-        self.builds += 1
-        return self.inner.build_descriptor_model()
-
-
-def test_features_only_for_strategies_that_need_them(tmp_path):
-    registry = get_registry()
-    extractor = CountingExtractor(registry.create("extractor", {"name": "colorhist", "image_size": 16}))
-    session = straight_session("s", 12)
-    location = registry.create("strategy", {"name": "location", "K": 3})
-    assert appearance_features(location, extractor, session, tmp_path) is None
-    assert extractor.builds == 0
-    appearance = registry.create("strategy", {"name": "location_appearance", "K": 3, "n_appearance": 2})
-    features = appearance_features(appearance, extractor, session, tmp_path)
-    assert features.shape[0] == 12 and features.dtype == np.float32
-    assert extractor.builds == 1
 
 
 def test_partition_stage_reports_sizes_and_stats():

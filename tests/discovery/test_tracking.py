@@ -8,7 +8,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 from PIL import Image
 
-from vpcframe.discovery.tracking import RoundTracker, partition_agreement
+from vpcframe.discovery.tracking import RoundTracker, partition_agreement, write_discovery_history
 from vpcframe.plots.discovery import plot_discovery
 from vpcframe.stages.labelling import label_test_images
 from vpcframe.stages.partition import Partition
@@ -55,7 +55,8 @@ def run_tracker(rounds: int, tmp_path, with_run: bool = True):
                             {"checkpoint": f"round{r - 1}.ckpt"} if r > 1 else None)
         tracker.evaluated(Result(r, {"test/sr_top1": 0.1 * r, "test/sr_top5": 0.2 * r,
                                      "test/loc_median_m": 10.0 / r}))
-    tracker.finish()
+    if rounds > 1:  # at the end of the run (vpcframe.tracking.experiment.record_experiment)
+        write_discovery_history(tracker.history, tmp_path / "job", run, plots=True, title="x")
     if run is not None:
         run.end("FINISHED")
     return MlflowClient(uri), run, tmp_path / "job"

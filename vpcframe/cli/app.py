@@ -31,7 +31,7 @@ log = logging.getLogger("vpcframe")
 
 
 def run_job(cfg: DictConfig) -> float | None:
-    """One Hydra job: validate, open the MLflow run, run the experiment, end the run.
+    """One Hydra job: validate, open the MLflow run, run the experiment, record it, end the run.
 
     Returns the value of ``tracking.objective`` (default ``test/sr_top5``; always to maximise)
     for Hydra sweepers. With ``tracking.skip_completed`` a job whose config already has a
@@ -41,6 +41,7 @@ def run_job(cfg: DictConfig) -> float | None:
     # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
     from vpcframe.pipeline import build_parts, run_experiment
     from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
+    from vpcframe.tracking.experiment import record_experiment
     from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
     from vpcframe.training import checkpoints
 
@@ -78,26 +79,25 @@ def run_job(cfg: DictConfig) -> float | None:
         if outcome.is_user_error(exc):
             raise _user_error(exc, redactor) from exc
         raise
-    status = "FAILED"
     try:
-        resume_from = checkpoints.register_job(resolved, cfg, run)
-        run.log_params(redactor.mapping(flatten_config(resolved)))
-        run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
-        metrics = run_experiment(cfg, parts, job_dir, run)
-        if resume_from:
-            log.info("resumed the fit of MLflow run %s", resume_from)
-        status = "FINISHED"
+        # Leaving the block ends the run FINISHED, or FAILED / KILLED by the exception that
+        # leaves it (JobRun); the job folder's marker and error.txt come first (outcome).
+        with run, outcome.recorded(run, job_dir, redactor):
+            resume_from = checkpoints.register_job(resolved, cfg, run)
+            run.log_params(redactor.mapping(flatten_config(resolved)))
+            run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
+            result = run_experiment(parts, job_dir, run)
+            record_experiment(result, run, parts.plots)
+            if resume_from:
+                log.info("resumed the fit of MLflow run %s", resume_from)
     except BaseException as caught:
         exc = outcome.as_interrupt(caught)
-        status = outcome.record_failure(exc, run, job_dir, redactor)
         if isinstance(exc, Exception) and outcome.is_user_error(exc):
             raise _user_error(exc, redactor) from exc
         if exc is not caught:
             raise exc from caught
         raise
-    finally:
-        run.end(status)
-    return objective.value(metrics)
+    return objective.value(result.metrics)
 
 
 def _user_error(exc: BaseException, redactor) -> BaseException:

@@ -14,11 +14,12 @@ that the folder is partial.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import signal
 import traceback
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 from hydra.errors import CompactHydraException
 
@@ -75,7 +76,11 @@ def as_interrupt(exc: BaseException) -> BaseException:
 
 
 def mlflow_status(exc: BaseException) -> str:
-    return "KILLED" if isinstance(exc, (JobInterrupted, KeyboardInterrupt)) else "FAILED"
+    """``KILLED`` or ``FAILED``: the status the job's run ends with after ``exc``
+    (:func:`vpcframe.tracking.mlflow_run.run_status`, the one rule)."""
+    from vpcframe.tracking.mlflow_run import run_status  # mlflow: not for `vpcframe --help`
+
+    return run_status(exc)
 
 
 def mark_job_dir(job_dir: Path, exc: BaseException, redact: Callable[[str], str] = str) -> Path | None:
@@ -103,5 +108,18 @@ def record_failure(exc: BaseException, run, job_dir: Path,
     return status
 
 
+@contextlib.contextmanager
+def recorded(run, job_dir: Path, redact: Callable[[str], str] = str) -> Iterator[None]:
+    """On an exception leaving the block, :func:`record_failure` (the folder's marker; for a
+    crash, ``error.txt`` on ``run``), then the exception goes on. Nest it inside ``with run``
+    so that the traceback is logged before the run ends."""
+    try:
+        yield
+    except BaseException as caught:
+        record_failure(as_interrupt(caught), run, job_dir, redact)
+        raise
+
+
 __all__ = ["FAILED_MARKER", "INTERRUPTED_MARKER", "UserError", "as_interrupt", "as_user_error",
-           "is_user_error", "mark_job_dir", "mlflow_status", "one_line", "record_failure"]
+           "is_user_error", "mark_job_dir", "mlflow_status", "one_line", "record_failure",
+           "recorded"]

@@ -1,4 +1,12 @@
-"""What each discovery round logs, into the job folder and the job's MLflow run.
+"""What each discovery round logs, into the job folder and the job's MLflow run, while the
+rounds run.
+
+:class:`RoundTracker` is a callback (the :class:`~vpcframe.discovery.loop.RoundHooks` of
+:func:`vpcframe.pipeline.run_experiment`), not a step after the run: each round's records reach
+the run and the folder as soon as the round has them, so a user watching a long run sees round
+r's partition and scores before round r+1 trains, and an interrupted run keeps the rounds it
+finished. What is written once the rounds are over (``discovery.csv``, ``plots/discovery.png``:
+:func:`write_discovery_history`) is :func:`vpcframe.tracking.experiment.record_experiment`'s.
 
 With one round, exactly the single experiment's records: ``partition/*`` and ``test/*`` at
 step 0, ``partition.csv`` and ``plots/partition_map.png``. With ``R > 1`` rounds:
@@ -10,7 +18,11 @@ step 0, ``partition.csv`` and ``plots/partition_map.png``. With ``R > 1`` rounds
 - ``rounds/<r>/partition.csv`` (and ``rounds/<r>/descriptors.json``, where round r's
   features came from) for every round; the final round's partition also under the usual
   ``partition.csv`` and ``plots/partition_map.png``;
-- ``discovery.csv`` (one row per round) and ``plots/discovery.png`` at the end.
+- ``discovery.csv`` (one row per round, :attr:`RoundTracker.history`) and
+  ``plots/discovery.png`` at the end.
+
+The ``data/*`` values of the sessions go to the run before the first round
+(:meth:`RoundTracker.sessions_loaded`).
 """
 
 from __future__ import annotations
@@ -53,8 +65,11 @@ class RoundTracker:
         train: the training session (poses for the partition table and map).
         job_dir: the job's output folder.
         run: the job's MLflow run (``None``: files only).
-        plots: draw the partition map and the discovery plot.
+        plots: draw the partition map.
         title: title of the partition map.
+
+    :attr:`history` holds one row per evaluated round (``round``, ``partition/*``,
+    ``discovery/*``, ``test/*``): the rows of ``discovery.csv``.
     """
 
     def __init__(self, rounds: int, train: Session, job_dir: Path, run: JobRun | None,
@@ -68,6 +83,11 @@ class RoundTracker:
         self.history: list[dict[str, float]] = []
         self._previous: np.ndarray | None = None
         self._pending: dict[str, float] = {}
+
+    def sessions_loaded(self, info: dict[str, float]) -> None:
+        """Log the ``data/*`` values (step 0) as soon as the sessions are known."""
+        if self.run is not None:
+            self.run.log_metrics(info)
 
     def _step(self, index: int) -> int:
         return 0 if self.rounds == 1 else index
@@ -112,19 +132,23 @@ class RoundTracker:
         self._log(result.metrics, result.index)
         self.history.append({**self._pending, **result.metrics})
 
-    def finish(self) -> list[Path]:
-        """Write (and log) ``discovery.csv`` and ``plots/discovery.png`` when ``rounds > 1``."""
-        if self.rounds == 1:
-            return []
-        table = pd.DataFrame(self.history)
-        csv = self.job_dir / HISTORY_ARTIFACT
-        table.to_csv(csv, index=False)
-        self._artifact(csv, None)
-        paths = [csv]
-        if self.plots:
-            from vpcframe.plots.discovery import plot_discovery
 
-            png = plot_discovery(table, self.job_dir / PLOT_ARTIFACT, title=self.title)
-            self._artifact(png, "plots")
-            paths.append(png)
-        return paths
+def write_discovery_history(history: list[dict[str, float]], job_dir: Path, run: JobRun | None,
+                            plots: bool, title: str = "") -> list[Path]:
+    """Write (and log to ``run``) ``discovery.csv``, one row per round of ``history``
+    (:attr:`RoundTracker.history`), and with ``plots`` ``plots/discovery.png``. Returns the
+    paths written."""
+    table = pd.DataFrame(history)
+    csv = Path(job_dir) / HISTORY_ARTIFACT
+    table.to_csv(csv, index=False)
+    if run is not None:
+        run.log_artifact(csv, None)
+    paths = [csv]
+    if plots:
+        from vpcframe.plots.discovery import plot_discovery
+
+        png = plot_discovery(table, Path(job_dir) / PLOT_ARTIFACT, title=title)
+        if run is not None:
+            run.log_artifact(png, "plots")
+        paths.append(png)
+    return paths

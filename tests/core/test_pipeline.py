@@ -1,0 +1,146 @@
+"""``run_experiment`` returns a typed result and records nothing of the finished run by itself;
+``record_experiment`` writes and logs the rest. Real configs composed, real plugins, real
+training steps, a real MLflow SQLite store read back."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from mlflow.tracking import MlflowClient
+
+from vpcframe.discovery.tracking import partition_metrics
+from vpcframe.pipeline import ExperimentParts, ExperimentResult, build_parts, format_metrics, run_experiment
+from vpcframe.tracking import names
+from vpcframe.tracking.experiment import METRICS_FILE, record_experiment
+from vpcframe.tracking.mlflow_run import start_job_run
+
+pytestmark = pytest.mark.slow
+
+#: A quick experiment on the tiny world. ``bins`` gives the colour histogram a feature-cache key
+#: no other test uses, so the descriptors of this file are computed here, not read back.
+QUICK = ["dataset=synthetic", "dataset.preset=tiny", "extractor=colorhist", "extractor.bins=[5,3,3]",
+         "trainer.max_epochs=1", "trainer.limit_train_batches=0.5", "trainer.enable_progress_bar=false",
+         "plots.gallery_classes=4"]
+
+
+class CountingExtractor:
+    """Wraps a real extractor and counts descriptor-model builds (= extraction passes)."""
+
+    def __init__(self, inner):
+        self.inner, self.builds = inner, 0
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def build_descriptor_model(self):
+        self.builds += 1
+        return self.inner.build_descriptor_model()
+
+
+def compose_parts(overrides: list[str], outputs: Path, cache: Path) -> ExperimentParts:
+    from hydra import compose, initialize_config_module
+
+    from vpcframe.config.store import register_configs
+    from vpcframe.plugins.registry import get_registry
+
+    register_configs(get_registry())
+    with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
+        cfg = compose(config_name="config", overrides=[
+            *QUICK, *overrides, f"paths.outputs={outputs}", f"paths.cache={cache}"])
+    parts = build_parts(cfg)
+    parts.extractor = CountingExtractor(parts.extractor)
+    return parts
+
+
+def test_parts_carry_typed_seed_paths_and_plots(tmp_path):
+    parts = compose_parts(["seed=3", "plots.enabled=false"], tmp_path / "out", tmp_path / "cache")
+    assert parts.seed == 3
+    assert (parts.plots.enabled, parts.plots.gallery_classes) == (False, 4)
+    assert parts.paths.outputs == str(tmp_path / "out") and parts.paths.cache == str(tmp_path / "cache")
+    default = compose_parts([f"paths.outputs={tmp_path / 'o2'}"], tmp_path / "o2", "${paths.outputs}/cache")
+    assert default.paths.cache == f"{tmp_path / 'o2'}/cache"  # the interpolation resolved
+
+
+def test_without_a_run_the_result_is_typed_and_nothing_is_logged(tmp_path, shared_cache, capsys,
+                                                                  monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a stray ./mlruns would land here
+    outputs = tmp_path / "outputs"
+    parts = compose_parts(["strategy=location", "plots.enabled=false"], outputs, shared_cache)
+    job = outputs / "job"
+    job.mkdir(parents=True)
+    result = run_experiment(parts, job)
+
+    assert isinstance(result, ExperimentResult)
+    assert result.features is None and parts.extractor.builds == 0  # location needs no features
+    assert len(result.rounds) == 1 and result.final is result.rounds[0]
+    final = result.final
+    assert result.metrics == {**final.metrics, **partition_metrics(final.partition)}
+    assert {"test/sr_top5", "test/loss", "partition/n_classes"} <= set(result.metrics)
+    n, m = len(result.train), len(result.test)
+    assert result.data_info["data/train_images"] == n and result.data_info["data/test_images"] == m
+    assert result.ctx is final.ctx
+    assert result.ctx.logits.shape == (m, final.partition.n_classes)
+    assert result.ctx.gt_labels.shape == (m,) and final.partition.labels.shape == (n,)
+    assert [row["round"] for row in result.history] == [1.0]
+    assert result.seed == parts.seed and result.title == "location" and result.job_dir == job
+    assert format_metrics(result.metrics) in capsys.readouterr().out
+
+    # Nothing of the finished run yet, and no MLflow store anywhere.
+    assert (job / names.PARTITION_ARTIFACT).exists()
+    assert not (job / METRICS_FILE).exists() and not (job / names.PER_CLASS_ARTIFACT).exists()
+    assert not list(tmp_path.rglob("*.db")) and not (tmp_path / "mlruns").exists()
+
+    written = record_experiment(result, None, parts.plots)
+    assert written == [job / METRICS_FILE, job / names.PER_CLASS_ARTIFACT]
+    assert json.loads((job / METRICS_FILE).read_text()) == pytest.approx(result.metrics)
+    table = pd.read_csv(job / names.PER_CLASS_ARTIFACT)
+    assert len(table) == final.partition.n_classes
+    assert not (job / "plots").exists()  # plots.enabled=false
+    assert not list(tmp_path.rglob("*.db")) and not (tmp_path / "mlruns").exists()
+
+
+def artifact_paths(client: MlflowClient, run_id: str, path: str | None = None) -> set[str]:
+    out: set[str] = set()
+    for item in client.list_artifacts(run_id, path):
+        out |= artifact_paths(client, run_id, item.path) if item.is_dir else {item.path}
+    return out
+
+
+def test_with_a_run_the_rounds_log_as_they_go_and_record_experiment_logs_the_rest(tmp_path,
+                                                                                   shared_cache):
+    outputs = tmp_path / "outputs"
+    parts = compose_parts(["strategy=location_appearance", "seed=1"], outputs, shared_cache)
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    job = outputs / "job"
+    job.mkdir(parents=True)
+    client = MlflowClient(uri)
+    with start_job_run(uri, "pipeline", "r") as run:
+        result = run_experiment(parts, job, run)
+        assert parts.extractor.builds == 1  # location_appearance partitions with descriptors
+        assert result.features.shape[0] == len(result.train) and result.features.dtype == np.float32
+
+        live = client.get_run(run.run_id)
+        assert live.info.status == "RUNNING"  # run_experiment does not end the run
+        logged = live.data.metrics
+        for key, value in {**result.metrics, **result.data_info}.items():
+            assert logged[key] == pytest.approx(value, rel=1e-6), key
+        assert any(k.startswith("train/") for k in logged) and any(k.startswith("val/") for k in logged)
+        assert artifact_paths(client, run.run_id) == {names.PARTITION_ARTIFACT, names.PARTITION_MAP_ARTIFACT}
+
+        written = record_experiment(result, run, parts.plots)
+    assert client.get_run(run.run_id).info.status == "FINISHED"
+
+    pngs = {f"plots/{p.name}" for p in written if p.suffix == ".png"}
+    assert pngs and all(p.is_file() for p in written)
+    assert artifact_paths(client, run.run_id) == {
+        names.PARTITION_ARTIFACT, names.PARTITION_MAP_ARTIFACT, METRICS_FILE,
+        names.PER_CLASS_ARTIFACT, *pngs}
+    local = Path(client.download_artifacts(run.run_id, METRICS_FILE, str(tmp_path / "dl")))
+    recorded = json.loads(local.read_text())
+    assert recorded == pytest.approx(result.metrics)
+    # record_experiment logs no metric: every value reached the run during the rounds.
+    assert set(client.get_run(run.run_id).data.metrics) == set(logged)

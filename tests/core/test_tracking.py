@@ -196,3 +196,13 @@ def test_job_run_context_ends_killed_on_a_real_sigterm(tmp_path):
     assert caught.value.signum == signal.SIGTERM
     assert ended(uri, run.run_id) == ("KILLED", True)
 
+
+def test_sweep_status_from_its_children():
+    from vpcframe.tracking.sweep import sweep_status
+
+    assert sweep_status(False, ["FINISHED", "FINISHED"]) == "FINISHED"
+    assert sweep_status(False, []) == "FINISHED"
+    assert sweep_status(False, ["FINISHED", "FAILED"]) == "FAILED"
+    assert sweep_status(True, ["FINISHED", "FAILED"]) == "FAILED"
+    assert sweep_status(True, []) == "FAILED"
+    assert sweep_status(True, ["FINISHED", "KILLED"]) == "KILLED"

@@ -56,3 +56,25 @@ def test_signal_ends_run_killed_and_marks_job(tmp_path, warm_cache, case, signum
     marker = job_dir / "INTERRUPTED"
     assert marker.is_file() and signal.Signals(signum).name in marker.read_text()
     assert not (job_dir / "metrics.json").exists()
+
+
+def test_signalled_sweep_ends_its_parent_killed(tmp_path, warm_cache):
+    """SIGTERM during a sweep's first job: that job's run and the sweep's parent run end KILLED
+    (the parent was FAILED before it read its children), no later job starts, exit 143."""
+    from mlflow.tracking import MlflowClient
+
+    from vpcframe.tracking import names
+
+    outputs = tmp_path / "outputs"
+    job = start(["-m", *TINY, *QUICK_FIT, "seed=0,1"], outputs, warm_cache)
+    job.wait_for(r"Loading `train_dataloader`")
+    time.sleep(2.0)
+    job.send(signal.SIGTERM)
+    assert job.finish(timeout=120) == 143, job.stderr[-3000:]
+
+    client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name("vpcframe").experiment_id])
+    (parent,) = [r for r in runs if r.data.tags.get(names.SWEEP_PARENT_TAG) == "true"]
+    children = [r for r in runs if r.data.tags.get(names.PARENT_RUN_TAG) == parent.info.run_id]
+    assert [c.info.status for c in children] == ["KILLED"] and len(runs) == 2
+    assert parent.info.status == "KILLED" and parent.info.end_time is not None

@@ -16,7 +16,7 @@ from vpcframe.tracking import names
 from vpcframe.tracking.redact import secrets_of_command_line
 
 if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
-    from mlflow.tracking import MlflowClient
+    from vpcframe.tracking.mlflow_run import JobRun
 
 log = logging.getLogger(__name__)
 
@@ -28,8 +28,14 @@ class MlflowSweepCallback(Callback):
     """Creates the parent run at ``on_multirun_start`` and ends it at ``on_multirun_end``.
 
     Jobs find the parent through the ``VPCFRAME_MLFLOW_PARENT_RUN_ID`` environment variable,
-    which launchers' worker processes inherit. The parent ends FAILED if any child failed (or if
-    the sweep aborts before ``on_multirun_end``), FINISHED otherwise.
+    which launchers' worker processes inherit. The parent ends (:func:`sweep_status`)
+    FINISHED when every child finished, KILLED when a signal stopped the sweep (it aborts
+    before ``on_multirun_end`` and the job the signal reached ended KILLED), FAILED otherwise
+    (a child failed, or the sweep aborted on an error).
+
+    The parent's lifetime spans two Hydra callbacks (and an ``atexit`` hook for a sweep that
+    aborts), so it is not a ``with`` block as a job's run is: its status comes from its
+    children's, which each job's :class:`~vpcframe.tracking.mlflow_run.JobRun` set.
 
     Creating the parent run prepares the store and the experiment once, under a file lock
     (:func:`vpcframe.tracking.store.prepare_store`, via ``start_job_run``), before any job
@@ -40,8 +46,7 @@ class MlflowSweepCallback(Callback):
     """
 
     def __init__(self) -> None:
-        self._client: MlflowClient | None = None
-        self._run_id: str | None = None
+        self._run: JobRun | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         # Hydra turns a callback's exception into a warning and runs the jobs anyway (without
@@ -67,14 +72,14 @@ class MlflowSweepCallback(Callback):
             artifact_location=config.tracking.get("artifact_location"),
         )
         run.log_params({"sweep.overrides": overrides or "(none)"})
-        self._client, self._run_id = run.client, run.run_id
+        self._run = run
         os.environ[SWEEP_PARENT_ENV] = run.run_id
         atexit.register(self._end, aborted=True)
         log.info("MLflow parent run %s for this sweep", run.run_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        if config.tracking.get("report_at_end") and self._run_id is not None:
-            self._report(config, self._run_id)
+        if config.tracking.get("report_at_end") and self._run is not None:
+            self._report(config, self._run.run_id)
         self._end(aborted=False)
 
     def _report(self, config: DictConfig, run_id: str) -> None:
@@ -92,19 +97,31 @@ class MlflowSweepCallback(Callback):
                  run_id, report.files[0].parent, report.text)
 
     def _end(self, aborted: bool) -> None:
-        if self._client is None or self._run_id is None:
+        if self._run is None:
             return
         from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
 
-        client, run_id = self._client, self._run_id
-        self._client = self._run_id = None
+        run, self._run = self._run, None
         os.environ.pop(SWEEP_PARENT_ENV, None)
-        run = client.get_run(run_id)
-        children = client.search_runs(
-            [run.info.experiment_id], filter_string=f"tags.`{names.PARENT_RUN_TAG}` = '{run_id}'"
+        children = run.client.search_runs(
+            [run.experiment_id], filter_string=f"tags.`{names.PARENT_RUN_TAG}` = '{run.run_id}'"
         )
-        failed = aborted or any(child.info.status != "FINISHED" for child in children)
-        client.set_terminated(run_id, "FAILED" if failed else "FINISHED")
+        run.end(sweep_status(aborted, [child.info.status for child in children]))
+
+
+def sweep_status(aborted: bool, children: list[str]) -> str:
+    """The status of a sweep's parent run, from whether the sweep ``aborted`` (ended before
+    ``on_multirun_end``) and its ``children``'s statuses.
+
+    ``KILLED`` when it aborted and a child ended KILLED (a signal stopped the job it reached,
+    and with it the sweep); ``FAILED`` when it aborted otherwise or a child did not finish;
+    ``FINISHED`` when it completed and every child finished.
+    """
+    if aborted and "KILLED" in children:
+        return "KILLED"
+    if aborted or any(status != "FINISHED" for status in children):
+        return "FAILED"
+    return "FINISHED"
 
 
 def _report_options(config: DictConfig, parent_run: str) -> Any:

@@ -60,9 +60,11 @@ class ExperimentParts:
     model: ModelConfig
     trainer: TrainerConfig
     discovery: DiscoveryConfig
-    #: ``seed``: seeds Lightning (and its workers), the partition and the plots' samples.
+    #: The run's ``seed``: Lightning (and its workers), the partition, the plots' samples.
     seed: int
+    #: ``paths.*`` (resolved): ``paths.cache`` holds the worlds, images and features.
     paths: PathsConfig
+    #: ``plots.*``: whether the run draws its plots, and the gallery's size.
     plots: PlotsConfig
 
 

@@ -11,7 +11,6 @@ import pytest
 from vpcframe.config.schema import GroundTruthConfig
 from vpcframe.plugins.contracts import Dataset, DatasetConfig
 from vpcframe.plugins.registry import get_registry
-from vpcframe.stages.features import appearance_features
 from vpcframe.stages.labelling import label_test_images, match_test_images
 from vpcframe.stages.partition import partition_training
 from vpcframe.stages.sessions import load_sessions
@@ -45,33 +44,6 @@ def test_load_sessions_passes_size_and_cache_and_rejects_empty(tmp_path):
     empty = PairDataset(SessionPair(straight_session("a", 10), straight_session("b", 0)))
     with pytest.raises(ValueError, match="test session 'b' has no images"):
         load_sessions(empty, 64, tmp_path)
-
-
-class CountingExtractor:
-    """Wraps a real extractor and counts descriptor-model builds (= extraction passes)."""
-
-    def __init__(self, inner):
-        self.inner, self.builds = inner, 0
-
-    def __getattr__(self, name):
-        return getattr(self.inner, name)
-
-    def build_descriptor_model(self):
-        self.builds += 1
-        return self.inner.build_descriptor_model()
-
-
-def test_features_only_for_strategies_that_need_them(tmp_path):
-    registry = get_registry()
-    extractor = CountingExtractor(registry.create("extractor", {"name": "colorhist", "image_size": 16}))
-    session = straight_session("s", 12)
-    location = registry.create("strategy", {"name": "location", "K": 3})
-    assert appearance_features(location, extractor, session, tmp_path) is None
-    assert extractor.builds == 0
-    appearance = registry.create("strategy", {"name": "location_appearance", "K": 3, "n_appearance": 2})
-    features = appearance_features(appearance, extractor, session, tmp_path)
-    assert features.shape[0] == 12 and features.dtype == np.float32
-    assert extractor.builds == 1
 
 
 def test_partition_stage_reports_sizes_and_stats():
@@ -126,30 +98,3 @@ def test_build_parts_fails_fast_on_missing_weights_and_bad_sections(tmp_path):
             parts(["extractor=colorhist", override])
     ok = parts(["extractor=colorhist", "strategy=time", "strategy.K=7"])
     assert ok.strategy.config.K == 7 and set(ok.metrics) == {"sr", "nsr", "loss", "counts", "localization"}
-
-
-def test_a_k_above_the_number_of_images_fails_once_before_any_feature(tmp_path, monkeypatch):
-    """The pipeline checks the strategy's inputs right after the sessions load, before the
-    extractor runs; the strategy does not check them a second time."""
-    from hydra import compose, initialize_config_module
-
-    from vpcframe.config.store import register_configs
-    from vpcframe.pipeline import build_parts, run_experiment
-    from vpcframe.strategies import base
-
-    register_configs(get_registry())
-    with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
-        cfg = compose(config_name="config", overrides=[
-            "extractor=colorhist", "strategy=location_appearance", "strategy.K=25",
-            "strategy.n_appearance=2", f"paths.outputs={tmp_path}", "plots.enabled=false"])
-    parts = build_parts(cfg)
-    parts.dataset = PairDataset(SessionPair(straight_session("a", 20), straight_session("b", 5)))
-    parts.extractor = CountingExtractor(parts.extractor)
-    checks = []
-    rule = base.require_at_most_images
-    monkeypatch.setattr(base, "require_at_most_images",
-                        lambda *args: (checks.append(args), rule(*args)))
-    with pytest.raises(ValueError) as info:
-        run_experiment(cfg, parts, tmp_path / "job")
-    assert str(info.value) == "strategy.K must be <= the number of training images (20), got 25"
-    assert parts.extractor.builds == 0 and checks == [("K", 25, 20)]

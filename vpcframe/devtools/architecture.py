@@ -34,7 +34,6 @@ WHOLE_MODULES: tuple[str, ...] = (
     "vpcframe/types.py",
     "vpcframe/pipeline.py",
     "vpcframe/stages/sessions.py",
-    "vpcframe/stages/features.py",
     "vpcframe/stages/partition.py",
     "vpcframe/stages/labelling.py",
     "vpcframe/stages/finetune.py",
@@ -60,6 +59,8 @@ LISTED: tuple[tuple[str, str], ...] = (
     ("vpcframe/plots/partition_map.py", "plot_partition_map"),
     ("vpcframe/plots/evaluation.py", "write_evaluation_plots"),
     ("vpcframe/metrics/per_class.py", "per_class_table"),
+    ("vpcframe/tracking/experiment.py", "record_experiment"),
+    ("vpcframe/tracking/mlflow_run.py", "JobRun"),
     ("vpcframe/cli/app.py", "run_job"),
 )
 

@@ -151,12 +151,11 @@ def test_a_k_above_the_number_of_images_fails_once_before_any_feature(tmp_path, 
     extractor runs; the strategy does not check them a second time."""
     from hydra import compose, initialize_config_module
 
+    from tests.core.test_stages import PairDataset, straight_session
     from vpcframe.config.store import register_configs
     from vpcframe.plugins.registry import get_registry
     from vpcframe.strategies import base
     from vpcframe.types import SessionPair
-
-    from tests.core.test_stages import PairDataset, straight_session
 
     register_configs(get_registry())
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):

@@ -79,17 +79,24 @@ def _tree_rss_kb(root_pid: int) -> int:
     return total
 
 
-def run_measured(cmd: list[str], env: dict, log_path: Path) -> tuple[float, float, int]:
-    """``(wall seconds, peak tree RSS GiB, returncode)``; output goes to ``log_path``."""
+def run_measured(cmd: list[str], env: dict, log_path: Path) -> tuple[float, float, float, int]:
+    """``(wall seconds, peak tree RSS GiB, CPU seconds, returncode)``; output goes to
+    ``log_path``. CPU seconds: user + system time of the process and the descendants it waited
+    for (``wait4``'s resource usage), which depends less on other work sharing the machine
+    than the wall time does."""
     with open(log_path, "w") as log:
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=log_path.parent)
         peak = 0
-        while proc.poll() is None:
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid == proc.pid:
+                break
             peak = max(peak, _tree_rss_kb(proc.pid))
             time.sleep(0.1)
         wall = time.perf_counter() - t0
-    return wall, peak / 2**20, proc.returncode
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return wall, peak / 2**20, usage.ru_utime + usage.ru_stime, proc.returncode
 
 
 def vpcframe_stages(text: str, wall: float) -> dict[str, float]:
@@ -157,7 +164,7 @@ def main() -> None:
                         f"tracking.uri=sqlite:///{store}",
                         f"hydra.run.dir={job}/run",
                     ]
-                wall, rss, rc = run_measured(cmd, env, job / "log.txt")
+                wall, rss, cpu, rc = run_measured(cmd, env, job / "log.txt")
                 text = (job / "log.txt").read_text()
                 if rc != 0:
                     raise SystemExit(f"{who} {strategy} failed (rc {rc}); see {job / 'log.txt'}:\n"
@@ -171,7 +178,7 @@ def main() -> None:
                     metrics = json.loads(next((job / "run").glob("metrics.json")).read_text())
                     sr5 = metrics["test/sr_top5"]
                 row = {"round": r, "seed": seed, "strategy": strategy, "who": who, "wall": wall,
-                       "rss_gib": rss, "sr5": sr5, "stages": stages}
+                       "cpu": cpu, "rss_gib": rss, "sr5": sr5, "stages": stages}
                 results.append(row)
                 print(json.dumps(row), flush=True)
     load_after = os.getloadavg()
@@ -196,29 +203,31 @@ def write_report(args, results, load_before, load_after) -> None:
         f"seeds {' '.join(map(str, args.seeds))} (one a round, the same on both sides). "
         f"Load average before/after: {load_before[0]:.1f} / {load_after[0]:.1f} (2 cores).",
         "",
-        "| strategy | round | seed | script wall s | vpcframe wall s | wall ratio | script peak RSS GiB "
-        "| vpcframe peak RSS GiB | RSS ratio | script SR@5 | vpcframe SR@5 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| strategy | round | seed | script wall s | vpcframe wall s | wall ratio | CPU ratio "
+        "| script peak RSS GiB | vpcframe peak RSS GiB | RSS ratio | script SR@5 | vpcframe SR@5 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     summary, quality = [], []
     for strategy in args.strategies.split(","):
-        walls, rsss, sr_peer, sr_vpc = [], [], [], []
+        walls, cpus, rsss, sr_peer, sr_vpc = [], [], [], [], []
         for r in range(args.rounds):
             p, v = (next(x for x in results if x["strategy"] == strategy and x["round"] == r
                          and x["who"] == who) for who in ("peer", "vpcframe"))
             walls.append(v["wall"] / p["wall"])
             rsss.append(v["rss_gib"] / p["rss_gib"])
+            cpus.append(v["cpu"] / p["cpu"] if p.get("cpu") and v.get("cpu") else float("nan"))
             sr_peer.append(p["sr5"])
             sr_vpc.append(v["sr5"])
             lines.append(f"| {strategy} | {r} | {p.get('seed', 0)} | {p['wall']:.0f} | {v['wall']:.0f} | "
-                         f"{walls[-1]:.2f} | "
+                         f"{walls[-1]:.2f} | {cpus[-1]:.2f} | "
                          f"{p['rss_gib']:.2f} | {v['rss_gib']:.2f} | {rsss[-1]:.2f} | "
                          f"{p['sr5']:.3f} | {v['sr5']:.3f} |")
-        summary.append(f"| {strategy} | {statistics.median(walls):.2f} | {statistics.median(rsss):.2f} |")
+        summary.append(f"| {strategy} | {statistics.median(walls):.2f} | {statistics.median(cpus):.2f} | "
+                       f"{statistics.median(rsss):.2f} |")
         quality.append(f"| {strategy} | {_mean_std(sr_peer)} | {_mean_std(sr_vpc)} | "
                        f"{statistics.mean(sr_vpc) - statistics.mean(sr_peer):+.3f} |")
     lines += ["", "Median ratios (vpcframe / script; targets ≤ 1.10 wall, ≤ 1.20 RSS):", "",
-              "| strategy | wall | peak RSS |", "|---|---|---|", *summary, "",
+              "| strategy | wall | CPU time | peak RSS |", "|---|---|---|---|", *summary, "",
               "SR@5 over the rounds' seeds (mean ± sample std; the programs draw different random "
               "streams, so only the spread over seeds says whether a difference is noise):", "",
               "| strategy | script SR@5 | vpcframe SR@5 | difference |", "|---|---|---|---|",

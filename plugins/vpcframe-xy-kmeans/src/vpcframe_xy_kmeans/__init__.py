@@ -50,7 +50,6 @@ class XYKMeansStrategy(Strategy):
         from sklearn.cluster import KMeans
         from sklearn.exceptions import ConvergenceWarning
 
-        self.check_inputs(len(poses))
         km = KMeans(n_clusters=self.config.K, n_init=self.config.n_init, random_state=seed)
         with warnings.catch_warnings():
             # Fewer distinct positions than K: fine, see the class docstring.

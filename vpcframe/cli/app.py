@@ -17,7 +17,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from vpcframe.cli import outcome, signals
+from vpcframe.cli import interpreter, outcome, signals
 from vpcframe.config.check import check_argv
 from vpcframe.config.digest import config_hash
 from vpcframe.config.store import register_configs
@@ -39,11 +39,12 @@ def run_job(cfg: DictConfig) -> float | None:
     How a failed or interrupted job ends is :mod:`vpcframe.cli.outcome`.
     """
     # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
-    from vpcframe.pipeline import build_parts, run_experiment
-    from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
-    from vpcframe.tracking.experiment import record_experiment
-    from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
-    from vpcframe.training import checkpoints
+    with interpreter.long_lived_imports():
+        from vpcframe.pipeline import build_parts, run_experiment
+        from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
+        from vpcframe.tracking.experiment import record_experiment
+        from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
+        from vpcframe.training import checkpoints
 
     signals.install()
     hydra_cfg = HydraConfig.get()

@@ -3,7 +3,7 @@
 An entry is ``cache_dir/features/<key>.npy`` (the ``(N, D)`` float32 array) plus
 ``<key>.json`` (its manifest). ``key`` is a hash of the *key inputs*: the session's content
 (``session.fingerprint`` and image shape) and the extractor's fingerprint (weights,
-preprocessing, descriptor options). So a sweep over strategies and K computes each session's
+preprocessing, descriptor options) and the memory format of the model's input. So a sweep over strategies and K computes each session's
 descriptors once, including when its jobs run in parallel processes. Keys, locking, atomic
 writes and the manifest are those of the one cache primitive, :mod:`vpcframe.storage`.
 
@@ -41,6 +41,10 @@ log = logging.getLogger(__name__)
 #: Version of the entry layout; part of the key (2: the manifest of :mod:`vpcframe.storage`).
 CACHE_FORMAT = 2
 MANIFEST_KIND = "features"
+#: Memory format in which the descriptor model gets its input (see
+#: :func:`~vpcframe.features.extract.extract_descriptors`); part of the key, because it changes
+#: descriptors at float rounding. Entries written before it was added were NCHW.
+INPUT_MEMORY_FORMAT = "channels_last"
 FEATURES_SUBDIR = "features"
 
 
@@ -58,6 +62,7 @@ def key_inputs(extractor: Extractor, session: Session) -> dict[str, Any]:
             "dtype": str(session.images.dtype),
         },
         "extractor": extractor.fingerprint(),
+        "input_memory_format": INPUT_MEMORY_FORMAT,
     }
 
 
@@ -178,6 +183,7 @@ def compute_descriptors(
                 extractor, session.images, batch_size=batch_size, num_workers=num_workers,
                 progress=progress, device=device,
                 desc=f"{label} features {session.name}",
+                channels_last=INPUT_MEMORY_FORMAT == "channels_last",
             )
         _write_entry(npy, manifest, key, inputs, session, array, time.perf_counter() - t0)
         return array

@@ -28,8 +28,15 @@ def extract_descriptors(
     progress: bool = True,
     device: Any = None,
     desc: str | None = None,
+    channels_last: bool = True,
 ) -> np.ndarray:
     """Run the extractor's descriptor model over every image.
+
+    The model gets ``extractor.preprocess(batch)``; with ``channels_last`` a 4-d input is
+    handed over in NHWC memory (same shape and values), on which oneDNN's CPU convolutions run
+    1.5-1.9x faster than on contiguous NCHW (``bench/extract.md``). Descriptors then differ from
+    an NCHW forward pass at float rounding (~1e-6 relative), which is why the memory format is
+    part of the feature-cache key (:func:`vpcframe.features.cache.key_inputs`).
 
     Args:
         extractor: gives ``preprocess`` and ``build_descriptor_model``.
@@ -39,6 +46,7 @@ def extract_descriptors(
         progress: show a tqdm bar (images/s).
         device: where the model runs (``None``: CUDA if available, else CPU).
         desc: label of the progress bar.
+        channels_last: hand the model NHWC memory (``False``: the preprocessed tensor as is).
 
     Returns:
         ``(N, D)`` float32 descriptors, ``D = extractor.descriptor_dim``, row ``i`` for image ``i``.
@@ -61,7 +69,10 @@ def extract_descriptors(
                                       disable=not progress, leave=False) as bar:
         for batch in loader:
             with plugin_call(extractor, "extract: preprocess(images) and the descriptor model"):
-                y = model(extractor.preprocess(batch.to(dev, non_blocking=True)))
+                x = extractor.preprocess(batch.to(dev, non_blocking=True))
+                if channels_last and x.dim() == 4:
+                    x = x.contiguous(memory_format=torch.channels_last)
+                y = model(x)
             b = len(batch)
             if tuple(y.shape) != (b, dim):
                 raise RuntimeError(

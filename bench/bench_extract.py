@@ -3,7 +3,9 @@
 For each extractor, in ``--repeats`` rounds that run these back to back (rotating order):
 
 * **bare**: ``model(x)`` under ``torch.inference_mode()`` over ready-made float batches
-  ``(B, 3, S, S)`` (no loading, no preprocessing, no copy out) — the ceiling;
+  ``(B, 3, S, S)`` in channels-last memory (what a hand-written ``x.permute(0, 3, 1, 2).float()``
+  gives, and the faster layout for oneDNN's CPU convolutions; no loading, no preprocessing, no
+  copy out) — the ceiling;
 * **extract**: :func:`vpcframe.features.extract.extract_descriptors` on ``(N, S, S, 3)`` uint8
   images (model build, DataLoader batches, ``preprocess``, forward, copy into the output);
 * **cache miss**: :func:`vpcframe.features.cache.compute_descriptors` into an empty cache
@@ -94,7 +96,7 @@ def bench_one(name: str, n: int, batch_size: int, repeats: int) -> dict:
     model = extractor.build_descriptor_model()
     gen = torch.Generator().manual_seed(0)
     batches = [torch.randn((min(batch_size, n - i), 3, size, size), generator=gen)
-               for i in range(0, n, batch_size)]
+               .contiguous(memory_format=torch.channels_last) for i in range(0, n, batch_size)]
     runs = {
         "bare": lambda: _bare(model, batches),
         "extract": lambda: _extract(extractor, session, batch_size),
@@ -173,7 +175,8 @@ def main(argv: list[str] | None = None) -> None:
         )
     lines += [
         "",
-        "*bare loop*: `model(x)` under `torch.inference_mode()` on ready float batches. "
+        "*bare loop*: `model(x)` under `torch.inference_mode()` on ready float batches in "
+        "channels-last memory. "
         "*extract_descriptors*: uint8 images → DataLoader batches → `preprocess` → model → "
         "numpy, model build included. *cache miss*: `compute_descriptors` into an empty cache "
         "(adds the lock, SHA-256 and the atomic write). *overhead*: model build + batch loading + "

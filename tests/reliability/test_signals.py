@@ -78,3 +78,37 @@ def test_signalled_sweep_ends_its_parent_killed(tmp_path, warm_cache):
     children = [r for r in runs if r.data.tags.get(names.PARENT_RUN_TAG) == parent.info.run_id]
     assert [c.info.status for c in children] == ["KILLED"] and len(runs) == 2
     assert parent.info.status == "KILLED" and parent.info.end_time is not None
+
+
+def test_a_second_signal_while_unwinding_exits_at_once(tmp_path):
+    """The first SIGTERM unwinds the job (here: a clean-up that would take a minute); a second
+    signal during that exits immediately, with the first signal's status and one line."""
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent("""
+        import time
+        from vpcframe.cli import signals
+        signals.install()
+        print("ready", flush=True)
+        try:
+            while True:
+                time.sleep(0.05)
+        except signals.JobInterrupted:
+            print("unwinding", flush=True)
+            time.sleep(60)  # a slow clean-up (ending a run on a slow server, say)
+            print("clean-up finished", flush=True)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    proc.send_signal(signal.SIGTERM)
+    assert proc.stdout.readline().strip() == "unwinding"
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert time.monotonic() - t0 < 10
+    assert proc.returncode == 143, (proc.returncode, err)
+    assert "clean-up finished" not in out
+    assert err.strip().splitlines() == ["vpcframe: SIGINT again: exiting at once"], err

@@ -109,3 +109,25 @@ def test_credentials_in_tracking_uri_never_written_or_printed(tmp_path, server):
         assert SECRET not in text, path
     assert {".hydra/config.yaml", ".hydra/overrides.yaml", ".hydra/hydra.yaml", "config.yaml",
             "vpcframe.log"} <= set(seen)
+
+
+def test_credentials_never_written_by_a_sweep_multirun_yaml_included(tmp_path, server):
+    """A sweep writes the overrides a second time, in its folder's ``multirun.yaml``, and logs
+    a parent run: neither keeps the password."""
+    uri = server.url.replace("http://", f"http://vpcuser:{SECRET}@")
+    outputs = tmp_path / "outputs"
+    job = run(["-m", *TINY, *QUICK_FIT, f"tracking.uri={uri}", "tracking.experiment=sweep-secret",
+               "seed=0"], outputs, tmp_path / "cache", timeout=600)
+    assert job.proc.returncode == 0, job.stderr[-3000:]
+    assert SECRET not in job.stdout and SECRET not in job.stderr
+
+    (multirun,) = outputs.rglob("multirun.yaml")
+    assert "tracking.uri=http://***@127.0.0.1:" in multirun.read_text()
+    for path, text in _texts_under(outputs):
+        assert SECRET not in text, path
+    client = MlflowClient(server.url)
+    runs = client.search_runs([client.get_experiment_by_name("sweep-secret").experiment_id])
+    assert len(runs) == 2 and {r.info.status for r in runs} == {"FINISHED"}
+    for found in runs:
+        for key, value in {**found.data.params, **found.data.tags}.items():
+            assert SECRET not in value, key

@@ -5,7 +5,10 @@
   over the group's runs (its seeds). Rows are never averaged across runs whose params differ:
   K, extractor, dataset and every other run param that varies among the runs (a plugin's
   ``strategy.n_headings``, ``model.lr``, ...) are added to the group keys; only ``seed`` and
-  params that do not change results (:data:`RESULT_NEUTRAL`) are averaged over.
+  params that do not change results (:data:`RESULT_NEUTRAL`) are averaged over. A strategy's
+  own settings that only differ because the strategies do (``strategy.kmeans`` is set by the
+  appearance strategies only) are implied by the strategy column: neither table shows them
+  beside it (:func:`strategy_settings`).
 
 ``metrics`` is the tuple of metric columns to show (default: the paper's
 :data:`~vpcframe.report.columns.METRICS`; the report passes every metric the runs have).
@@ -54,13 +57,38 @@ def _neutral(param: str) -> bool:
     return any(param.startswith(p) if p.endswith(".") else param == p for p in RESULT_NEUTRAL)
 
 
-def varying_params(runs: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS) -> list[str]:
+def strategy_settings(runs: pd.DataFrame, params: Sequence[str]) -> list[str]:
+    """The ``params`` that only some strategies have (missing from every run of another one)
+    and that are constant within each strategy: a strategy's own settings at their values
+    (``strategy.kmeans``, ``strategy.n_init``, ...), told apart by the strategy column already."""
+    if "strategy" not in runs.columns:
+        return []
+    by_strategy = [group for _, group in runs.groupby(runs["strategy"].astype(str), sort=False)]
+    settings = []
+    for param in params:
+        if all(group[param].notna().any() for group in by_strategy):
+            continue  # every strategy has it: a setting of the run, shown when it varies
+        if all(group[param].astype(str).nunique(dropna=False) <= 1 for group in by_strategy):
+            settings.append(param)
+    return settings
+
+
+def varying_params(runs: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS,
+                   beside_strategy: bool = False) -> list[str]:
     """Param columns (dotted keys, not one of the ``metrics`` columns) that differ among
-    ``runs``, other than the identity params and the :data:`RESULT_NEUTRAL` ones, sorted."""
+    ``runs``, other than the identity params and the :data:`RESULT_NEUTRAL` ones, sorted.
+
+    With ``beside_strategy`` (for tables that show the strategy), a strategy's own settings
+    that only differ because the strategies differ (:func:`strategy_settings`) are left out.
+    """
     shown = {metric.key for metric in metrics}
     params = [c for c in runs.columns if "." in c and c not in IDENTITY_PARAMS and not _neutral(c)
               and c not in shown]
-    return sorted(varying(runs, params))
+    params = varying(runs, params)
+    if beside_strategy:
+        implied = set(strategy_settings(runs, params))
+        params = [param for param in params if param not in implied]
+    return sorted(params)
 
 
 def _sortable(column: pd.Series) -> pd.Series:
@@ -87,7 +115,7 @@ def sort_runs(table: pd.DataFrame, extra: Sequence[str] = ()) -> pd.DataFrame:
 def run_table(runs: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """One row per run: run id and name, identity columns, the params that vary among the
     runs, metric columns (numbers)."""
-    params = varying_params(runs, metrics)
+    params = varying_params(runs, metrics, beside_strategy=True)
     columns = ["strategy", "K", "seed", "extractor", "dataset", *params]
     columns += [metric.key for metric in metrics] + ["run_name", "run_id"]
     return sort_runs(runs.reindex(columns=columns), params)
@@ -105,7 +133,9 @@ def group_keys(runs: pd.DataFrame, requested: Sequence[str],
         raise ValueError(f"group_by: no run has the param(s) {missing}; params that vary among "
                          f"the runs: {available}")
     keys += [key for key in varying(runs, _ALWAYS_SEPARATE) if key not in keys]
-    keys += [key for key in varying_params(runs, metrics) if key not in keys]
+    # With the strategy a key, its own settings split no group further: not shown as keys.
+    params = varying_params(runs, metrics, beside_strategy="strategy" in keys)
+    keys += [key for key in params if key not in keys]
     return [key for key in GROUP_KEYS if key in keys] + sorted(k for k in keys if k not in GROUP_KEYS)
 
 

@@ -120,7 +120,8 @@ def main() -> None:
         "`gc.freeze()`, and again at exit). *exit*: from the last statement to the end of the "
         "process.",
         "",
-        "| variant | imports s | in collections s | exit s | objects the collector tracks (frozen ones not counted) |",
+        "| variant | imports s | in collections s | exit s "
+        "| objects the collector tracks (frozen ones not counted) |",
         "|---|---|---|---|---|",
     ]
     for variant in ("plain", "policy"):

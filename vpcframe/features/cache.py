@@ -2,10 +2,11 @@
 
 An entry is ``cache_dir/features/<key>.npy`` (the ``(N, D)`` float32 array) plus
 ``<key>.json`` (its manifest). ``key`` is a hash of the *key inputs*: the session's content
-(``session.fingerprint`` and image shape) and the extractor's fingerprint (weights,
-preprocessing, descriptor options) and the memory format of the model's input. So a sweep over strategies and K computes each session's
-descriptors once, including when its jobs run in parallel processes. Keys, locking, atomic
-writes and the manifest are those of the one cache primitive, :mod:`vpcframe.storage`.
+(``session.fingerprint`` and image shape), the extractor's fingerprint (weights,
+preprocessing, descriptor options) and the memory format of the model's input. So a sweep over
+strategies and K computes each session's descriptors once, including when its jobs run in
+parallel processes. Keys, locking, atomic writes and the manifest are those of the one cache
+primitive, :mod:`vpcframe.storage`.
 
 Computing and reading give the same result *and leave the same global random state*:
 extraction runs inside :func:`isolated_global_rng` (iterating a DataLoader draws a seed from

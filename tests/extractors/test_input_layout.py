@@ -51,9 +51,13 @@ def test_efficientnet_descriptors_agree_with_an_nchw_forward_pass_to_float_round
     extractor = EfficientNetLite0Extractor(EfficientNetLite0Config(image_size=64))
     images = _images(6, 64)
     fast = extract_descriptors(extractor, images, batch_size=4, progress=False)
-    plain = extract_descriptors(extractor, images, batch_size=4, progress=False, channels_last=False)
+    model = extractor.build_descriptor_model()
+    with torch.inference_mode():
+        x = extractor.preprocess(torch.from_numpy(images))
+        assert x.is_contiguous(memory_format=torch.channels_last)  # laid out so in one pass
+        nchw = model(x.contiguous()).numpy()
     assert fast.shape == (6, 1280)
-    np.testing.assert_allclose(fast, plain, rtol=1e-3, atol=1e-4)
+    np.testing.assert_allclose(fast, nchw, rtol=1e-3, atol=1e-4)
 
 
 def test_the_memory_format_is_part_of_the_feature_cache_key(session_factory, monkeypatch):

@@ -25,6 +25,27 @@ def test_normalisation_values_and_layout():
     assert x[1, 0, 0, 0].item() == pytest.approx(-IMAGENET_MEAN[0] / IMAGENET_STD[0], abs=1e-6)
 
 
+@pytest.mark.parametrize("height,width", [(8, 8), (12, 20)], ids=["same-size", "resized"])
+def test_channels_last_output_has_the_same_values_in_nhwc_memory(height, width):
+    images = torch.from_numpy(np.random.default_rng(1).integers(0, 256, (3, height, width, 3),
+                                                                  dtype=np.uint8))
+    plain = normalize_images(images, 8)
+    fast = normalize_images(images, 8, channels_last=True)
+    assert fast.shape == plain.shape == (3, 3, 8, 8)
+    assert fast.is_contiguous(memory_format=torch.channels_last) and not fast.is_contiguous()
+    assert torch.allclose(fast, plain, atol=1e-5)
+    if (height, width) == (8, 8):
+        assert torch.equal(fast, plain)  # no resize: exactly the same arithmetic
+
+
+def test_cnn_extractors_preprocess_to_channels_last():
+    from vpcframe.extractors.resnet import ResNet18Extractor, ResNetConfig
+
+    extractor = ResNet18Extractor(ResNetConfig(weights="none", image_size=32))
+    x = extractor.preprocess(torch.zeros((2, 32, 32, 3), dtype=torch.uint8))
+    assert x.is_contiguous(memory_format=torch.channels_last)
+
+
 def test_resize_only_when_needed_and_round_trip():
     rng = np.random.default_rng(0)
     images = torch.from_numpy(rng.integers(0, 256, (1, 8, 8, 3), dtype=np.uint8))

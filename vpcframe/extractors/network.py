@@ -180,9 +180,11 @@ class NetworkExtractor(Extractor):
 
     # -- models ---------------------------------------------------------------------------------
     def preprocess(self, images: Any) -> torch.Tensor:
-        """``(B, H, W, 3)`` uint8 tensor → ``(B, 3, S, S)`` float32, ``S = input_size``,
-        resized if ``H`` or ``W`` differ from ``S``, normalised with the spec's mean and std."""
-        return normalize_images(images, self.input_size, self.network.mean, self.network.std)
+        """``(B, H, W, 3)`` uint8 tensor → ``(B, 3, S, S)`` float32 in channels-last memory
+        (the CNNs' fast layout), ``S = input_size``, resized if ``H`` or ``W`` differ from
+        ``S``, normalised with the spec's mean and std."""
+        return normalize_images(images, self.input_size, self.network.mean, self.network.std,
+                                channels_last=True)
 
     def build_full_model(self, require_head: bool = False) -> nn.Module:
         """The complete ImageNet network with the configured weights, in training mode.

@@ -43,6 +43,7 @@ def normalize_images(
     size: int,
     mean: Sequence[float] = IMAGENET_MEAN,
     std: Sequence[float] = IMAGENET_STD,
+    channels_last: bool = False,
 ) -> torch.Tensor:
     """Turn uint8 RGB images into the float input of a network.
 
@@ -52,18 +53,24 @@ def normalize_images(
         size: side in pixels of the output; images whose ``H`` or ``W`` differs are resized to
             ``size`` × ``size`` (bilinear with antialiasing; the aspect ratio is not kept).
         mean, std: per-channel statistics of images scaled to [0, 1].
+        channels_last: lay the output out in NHWC memory (same shape and values), the layout
+            oneDNN's CPU convolutions are fastest on; written in the one conversion pass, so a
+            CNN gets it without a second copy.
 
     Returns:
-        ``(B, 3, size, size)`` float32 contiguous tensor ``(images / 255 - mean) / std``.
+        ``(B, 3, size, size)`` float32 tensor ``(images / 255 - mean) / std``, contiguous, or
+        contiguous in ``torch.channels_last`` with ``channels_last``.
     """
     import torch
     import torch.nn.functional as F
 
     batch = as_uint8_batch(images)
-    # One pass to a contiguous float copy, then in-place scale and shift on that copy.
-    x = batch.permute(0, 3, 1, 2).to(torch.float32, memory_format=torch.contiguous_format)
+    layout = torch.channels_last if channels_last else torch.contiguous_format
+    # One pass to a float copy in the wanted layout, then in-place scale and shift on that copy.
+    x = batch.permute(0, 3, 1, 2).to(torch.float32, memory_format=layout)
     if x.shape[-2:] != (size, size):
         x = F.interpolate(x, size=(size, size), mode="bilinear", antialias=True, align_corners=False)
+        x = x.contiguous(memory_format=layout)
     mean_t = torch.tensor(mean, dtype=torch.float32, device=x.device).view(1, 3, 1, 1)
     std_t = torch.tensor(std, dtype=torch.float32, device=x.device).view(1, 3, 1, 1)
     # (x / 255 - mean) / std  ==  x * (1 / (255 std)) + (-mean / std)

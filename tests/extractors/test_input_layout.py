@@ -8,16 +8,21 @@ import torch
 
 from vpcframe.extractors.colorhist import ColorHistConfig, ColorHistExtractor
 from vpcframe.extractors.efficientnet import EfficientNetLite0Config, EfficientNetLite0Extractor
+from vpcframe.extractors.preprocess import normalize_images
 from vpcframe.features import cache
 from vpcframe.features.extract import extract_descriptors
 
 
 class _RecordingColorHist(ColorHistExtractor):
-    """Records the memory format of every batch its descriptor model receives."""
+    """Records the memory format of every batch its descriptor model receives; its
+    ``preprocess`` returns contiguous NCHW, as a plugin's own might."""
 
     def __init__(self, config):
         super().__init__(config)
         self.layouts: list[str] = []
+
+    def preprocess(self, images):
+        return normalize_images(images, self.input_size, self.mean, self.std)
 
     def build_descriptor_model(self):
         inner = super().build_descriptor_model()

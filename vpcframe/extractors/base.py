@@ -172,9 +172,10 @@ class BaseExtractor(Extractor):
 
     # -- tensors ------------------------------------------------------------------------------
     def preprocess(self, images: Any) -> torch.Tensor:
-        """``(B, H, W, 3)`` uint8 tensor → ``(B, 3, S, S)`` float32, ``S = input_size``,
-        resized if ``H`` or ``W`` differ from ``S``, normalised with :attr:`mean`/:attr:`std`."""
-        return normalize_images(images, self.input_size, self.mean, self.std)
+        """``(B, H, W, 3)`` uint8 tensor → ``(B, 3, S, S)`` float32 in channels-last memory (the
+        layout extraction hands models, so nothing is copied again), ``S = input_size``, resized
+        if ``H`` or ``W`` differ from ``S``, normalised with :attr:`mean`/:attr:`std`."""
+        return normalize_images(images, self.input_size, self.mean, self.std, channels_last=True)
 
     def layer_groups(self) -> list[str]:
         """Parameter-name prefixes of the backbone from input to output, each ending with a dot.

@@ -34,10 +34,10 @@ def extract_descriptors(
 
     The model gets ``extractor.preprocess(batch)``; with ``channels_last`` a 4-d input is
     handed over in NHWC memory (same shape and values), on which oneDNN's CPU convolutions run
-    1.5-1.9x faster than on contiguous NCHW (``bench/extract.md``). The built-in CNN
-    extractors' ``preprocess`` already returns that layout (then nothing is copied). Descriptors then differ from
-    an NCHW forward pass at float rounding (~1e-6 relative), which is why the memory format is
-    part of the feature-cache key (:func:`vpcframe.features.cache.key_inputs`).
+    1.5-1.9x faster than on contiguous NCHW (``bench/extract.md``). The built-in extractors'
+    ``preprocess`` already returns that layout (then nothing is copied). Descriptors then differ
+    from an NCHW forward pass at float rounding (~1e-6 relative), which is why the memory format
+    is part of the feature-cache key (:func:`vpcframe.features.cache.key_inputs`).
 
     Args:
         extractor: gives ``preprocess`` and ``build_descriptor_model``.

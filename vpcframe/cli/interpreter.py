@@ -1,10 +1,10 @@
 """The garbage-collector policy of a job process.
 
-A job imports about 450 000 long-lived Python objects (torch, ``torch._dynamo`` through
-Lightning, torchmetrics, MLflow, SQLAlchemy, Hydra). CPython's full collections traverse every
-one of them: a dozen full collections during a run, and the collections of interpreter
-shutdown, which alone took 1.2-1.8 s after a run on the 2-core machine (``bench/startup.md``).
-A plain script that imports torch only pays ~0.4 s for the same exit.
+A job's imports create about 700 000 objects the collector tracks (torch, ``torch._dynamo``
+through Lightning, torchmetrics, MLflow, SQLAlchemy, Hydra). CPython's full collections traverse
+every one of them: about ten full collections while importing (1.3-1.5 s), and those of
+interpreter shutdown, which took 1.7 s after the last statement of a job on the 2-core machine
+(``bench/startup.md``). A plain script that imports torch only pays ~0.4 s for the same exit.
 
 :func:`freeze_long_lived_objects` moves the objects alive once the job's modules are imported
 into the collector's permanent generation (:func:`gc.freeze`), so later collections skip them,

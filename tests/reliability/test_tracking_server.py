@@ -96,7 +96,10 @@ def test_credentials_in_tracking_uri_never_written_or_printed(tmp_path, server):
     client = MlflowClient(server.url)
     (found,) = client.search_runs([client.get_experiment_by_name("vpcframe").experiment_id])
     assert found.info.status == "FINISHED"
-    assert found.data.params["tracking.uri"] == f"http://***@127.0.0.1:{server.port}"
+    # tracking.* is not a param (issue #21: where runs go changes no result); the overrides tag
+    # has the URI, redacted
+    assert "tracking.uri" not in found.data.params
+    assert f"tracking.uri=http://***@127.0.0.1:{server.port}" in found.data.tags["vpcframe.overrides"]
     for key, value in {**found.data.params, **found.data.tags}.items():
         assert SECRET not in value and "vpcuser" not in value, key
     config = client.download_artifacts(found.info.run_id, "config.yaml", str(tmp_path))

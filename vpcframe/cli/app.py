@@ -24,7 +24,9 @@ from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking import names
 from vpcframe.tracking.objective import parse_objective
-from vpcframe.tracking.params import flatten_config, job_run_name
+from vpcframe.tracking import sweep_labels
+from vpcframe.tracking.params import job_run_name
+from vpcframe.tracking.sweep_labels import job_params, job_tags
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
 
 log = logging.getLogger("vpcframe")
@@ -85,7 +87,8 @@ def run_job(cfg: DictConfig) -> float | None:
         # leaves it (JobRun); the job folder's marker and error.txt come first (outcome).
         with run, outcome.recorded(run, job_dir, redactor):
             resume_from = checkpoints.register_job(resolved, cfg, run)
-            run.log_params(redactor.mapping(flatten_config(resolved)))
+            run.log_params(redactor.mapping(job_params(resolved)))  # #21: what a reader needs
+            run.set_tags(redactor.mapping(job_tags(resolved, sweep_labels.parent_tags(run))))
             run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
             result = run_experiment(parts, job_dir, run)
             record_experiment(result, run, parts.plots)

@@ -3,7 +3,7 @@
 Examples::
 
     vpcframe-report                                  # every finished run of experiment vpcframe
-    vpcframe-report --parent-run 3f2c...             # the runs of one sweep, logged to it
+    vpcframe-report --parent-run 3f2c... --log       # the runs of one sweep, logged to it
     vpcframe-report --group-by strategy --out results/table1
 """
 
@@ -51,8 +51,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help="output folder (default: outputs/report/<experiment or parent run>)")
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
-    parser.add_argument("--no-log", action="store_true",
-                        help="do not log the files to the sweep's parent run")
+    logging = parser.add_mutually_exclusive_group()
+    logging.add_argument("--log", dest="log", action="store_true", default=True,
+                         help="log the files to the sweep's parent run under report/, Table 1 "
+                              "as its description and <group>/<metric>_mean|_std|_n metrics "
+                              "(the default)")
+    logging.add_argument("--no-log", dest="log", action="store_false",
+                         help="do not log anything to the sweep's parent run")
     return parser
 
 
@@ -63,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         options = ReportOptions(
             tracking_uri=args.tracking_uri, experiment=args.experiment,
             parent_run=args.parent_run, group_by=args.group_by, out_dir=args.out,
-            plots=not args.no_plots, log_to_parent=not args.no_log,
+            plots=not args.no_plots, log_to_parent=args.log,
         )
     except ValueError as exc:
         parser.error(str(exc).replace("group_by", "--group-by", 1))
@@ -78,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {len(report.files)} files to {folder}: "
           + ", ".join(path.name for path in report.files))
     if report.logged_to_run:
-        print(f"logged them to run {report.logged_to_run} under report/")
+        print(f"logged them to run {report.logged_to_run} under report/, with Table 1 as its "
+              "description and the headline metrics per group")
     return 0
 
 

@@ -21,7 +21,7 @@ step 0, ``partition.csv`` and ``plots/partition_map.png``. With ``R > 1`` rounds
 - ``discovery.csv`` (one row per round, :attr:`RoundTracker.history`) and
   ``plots/discovery.png`` at the end.
 
-The ``data/*`` values of the sessions go to the run before the first round
+The ``data/*`` values of the sessions go to the run, as tags, before the first round
 (:meth:`RoundTracker.sessions_loaded`).
 """
 
@@ -40,6 +40,7 @@ from vpcframe.stages.labelling import TestGroundTruth
 from vpcframe.stages.partition import Partition, write_partition_csv
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import JobRun
+from vpcframe.tracking.sweep_labels import session_tags
 from vpcframe.types import Session
 
 DISCOVERY_PREFIX = "discovery/"
@@ -85,9 +86,10 @@ class RoundTracker:
         self._pending: dict[str, float] = {}
 
     def sessions_loaded(self, info: dict[str, float]) -> None:
-        """Log the ``data/*`` values (step 0) as soon as the sessions are known."""
+        """Tag the run with the ``data/*`` values as soon as the sessions are known (tags, not
+        metrics: constants of the data, or cache counters; :func:`session_tags`)."""
         if self.run is not None:
-            self.run.log_metrics(info)
+            self.run.set_tags(session_tags(info))
 
     def _step(self, index: int) -> int:
         return 0 if self.rounds == 1 else index

@@ -7,7 +7,8 @@ Files written under the output folder:
 * ``bars_<metric>.png`` and, when the runs vary K, ``vs_K_<metric>.png`` (:mod:`.plots`).
 
 When the runs come from one sweep (``parent_run_id`` given, or every run has the same parent),
-the files are logged to that parent run under ``report/``.
+the files are logged to that parent run under ``report/``, and the parent gets Table 1 as its
+description and one metric per group and headline metric (:mod:`vpcframe.report.parent`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import pandas as pd
 
 from vpcframe.report.columns import check_group_keys
 from vpcframe.report.markdown import markdown_table
+from vpcframe.report.parent import log_parent_summary
 from vpcframe.report.plots import write_report_plots
 from vpcframe.report.runs import (
     ReportError,
@@ -54,7 +56,8 @@ class ReportOptions:
             runs are always added (rows never average runs with different params).
         out_dir: output folder; ``None`` = ``outputs/report/<experiment or parent run id>``.
         plots: write the PNG plots.
-        log_to_parent: log the files to the sweep's parent run (when there is one).
+        log_to_parent: log the files, Table 1 and the summary metrics to the sweep's parent
+            run (when there is one).
     """
 
     tracking_uri: Optional[str] = None
@@ -120,6 +123,7 @@ def build_report(options: ReportOptions) -> Report:
     if options.log_to_parent and selection.parent_run_id:
         for path in files:
             client.log_artifact(selection.parent_run_id, str(path), REPORT_ARTIFACT_DIR)
+        log_parent_summary(client, selection, options.group_by)
         logged_to = selection.parent_run_id
     return Report(selection, table, text, files, logged_to)
 
@@ -140,6 +144,8 @@ def _header(
         "",
         f"- source: {source} at `{tracking_uri}`",
         f"- finished runs: {len(runs)}"
+        + (f" ({selection.earlier} from earlier runs, reused by tracking.skip_completed)"
+           if selection.earlier else "")
         + "".join(f"; left out: {n} ({reason})" for reason, n in selection.skipped.items()),
     ]
     for key in constant:

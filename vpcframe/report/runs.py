@@ -1,7 +1,8 @@
 """Selecting the runs of a report from an MLflow tracking store.
 
-A report reads either every finished run of an experiment or the finished children of one
-sweep's parent run (tag ``mlflow.parentRunId``). Sweep parents themselves (tag
+A report reads either every finished run of an experiment or the finished runs of one sweep:
+its parent run's children (tag ``mlflow.parentRunId``) and the earlier runs that a resumed
+sweep reused (:mod:`vpcframe.tracking.sweep_members`). Sweep parents themselves (tag
 ``vpcframe.sweep_parent``) and runs that logged no ``test/`` metric are left out and counted.
 """
 
@@ -21,6 +22,7 @@ from vpcframe.config.resolvers import DEFAULT_DATABASE, sqlite_path, sqlite_uri
 from vpcframe.report.columns import IDENTITIES, MetricColumn
 from vpcframe.report.metric_columns import discover_columns
 from vpcframe.tracking import names
+from vpcframe.tracking.sweep_members import reused_run_ids
 
 #: Runs fetched per search request.
 _PAGE_SIZE = 1000
@@ -45,6 +47,7 @@ class RunSelection:
         skipped: runs left out (sweep parents, runs without test metrics), by reason.
         metrics: the paper's columns, then one per other ``test/`` metric any run logged
             (:func:`~vpcframe.report.metric_columns.discover_columns`).
+        earlier: how many of ``runs`` a resumed sweep reused from earlier runs (not children).
     """
 
     experiment_name: str
@@ -53,6 +56,7 @@ class RunSelection:
     runs: pd.DataFrame
     skipped: dict[str, int]
     metrics: tuple[MetricColumn, ...] = ()
+    earlier: int = 0
 
 
 def default_tracking_uri() -> str:
@@ -75,8 +79,9 @@ def open_client(tracking_uri: str) -> MlflowClient:
 def select_runs(
     client: MlflowClient, experiment: str = "vpcframe", parent_run_id: str | None = None
 ) -> RunSelection:
-    """The finished runs of ``experiment``, or the finished children of ``parent_run_id``
-    (whose own experiment is then used, whatever ``experiment`` says).
+    """The finished runs of ``experiment``, or the finished runs of the sweep ``parent_run_id``
+    (its children and the earlier runs it reused; its own experiment is then used, whatever
+    ``experiment`` says).
 
     Raises:
         ReportError: unknown experiment (the message lists the existing ones), unknown parent
@@ -88,6 +93,7 @@ def select_runs(
         experiment_name = client.get_experiment(experiment_id).name
         filter_string = f"tags.`{names.PARENT_RUN_TAG}` = '{parent_run_id}'"
         where = f"children of run {parent_run_id} (experiment {experiment_name!r})"
+        reused = reused_run_ids(parent.data.tags)
     else:
         found = client.get_experiment_by_name(experiment)
         if found is None or found.lifecycle_stage != "active":
@@ -99,8 +105,11 @@ def select_runs(
         experiment_id, experiment_name = found.experiment_id, found.name
         filter_string = ""
         where = f"experiment {experiment_name!r}"
+        reused = []
 
     candidates = list(_search(client, experiment_id, filter_string))
+    known = {run.info.run_id for run in candidates}
+    candidates += [run for run in _reused(client, reused) if run.info.run_id not in known]
     finished = [run for run in candidates if run.info.status == "FINISHED"]
     skipped = {"sweep parent": 0, "no test metrics": 0}
     kept = []
@@ -128,6 +137,7 @@ def select_runs(
         runs=table,
         skipped={reason: n for reason, n in skipped.items() if n},
         metrics=metrics,
+        earlier=sum(run.info.run_id not in known for run in kept),
     )
 
 
@@ -136,6 +146,17 @@ def _get_run(client: MlflowClient, run_id: str) -> Run:
         return client.get_run(run_id)
     except MlflowException as exc:
         raise ReportError(f"no MLflow run with id {run_id!r} in this tracking store") from exc
+
+
+def _reused(client: MlflowClient, run_ids: Iterable[str]) -> Iterable[Run]:
+    """The runs of ``run_ids`` that still exist and are not deleted."""
+    for run_id in run_ids:
+        try:
+            run = client.get_run(run_id)
+        except MlflowException:
+            continue
+        if run.info.lifecycle_stage == "active":
+            yield run
 
 
 def _search(client: MlflowClient, experiment_id: str, filter_string: str) -> Iterable[Run]:

@@ -5,7 +5,7 @@
   over the group's runs (its seeds). Rows are never averaged across runs whose params differ:
   K, extractor, dataset and every other run param that varies among the runs (a plugin's
   ``strategy.n_headings``, ``model.lr``, ...) are added to the group keys; only ``seed`` and
-  params that do not change results (:data:`RESULT_NEUTRAL`) are averaged over. A strategy's
+  params that do not change results (:data:`vpcframe.tracking.sweep_labels.RESULT_NEUTRAL`) are averaged over. A strategy's
   own settings that only differ because the strategies do (``strategy.kmeans`` is set by the
   appearance strategies only) are implied by the strategy column: neither table shows them
   beside it (:func:`strategy_settings`).
@@ -34,6 +34,7 @@ from vpcframe.report.columns import (
     header_of,
     strategy_sort_key,
 )
+from vpcframe.tracking.sweep_labels import is_result_neutral
 
 #: Identity columns a table is sorted by, in this order.
 _SORT_KEYS = ("strategy", "K", "extractor", "dataset", "seed")
@@ -41,20 +42,11 @@ _SORT_KEYS = ("strategy", "K", "extractor", "dataset", "seed")
 TEXT_HEADERS = ("Strategy", "extractor", "dataset", "run", "seeds")
 #: Columns that become group keys whenever they vary among the runs.
 _ALWAYS_SEPARATE = ("K", "extractor", "dataset")
-#: Params (or prefixes ending in ``.``) whose value does not change a run's results: runs that
-#: differ only in them are still averaged together.
-RESULT_NEUTRAL = ("paths.", "tracking.", "plots.", "hydra.", "trainer.enable_progress_bar",
-                  "trainer.num_threads", "data.num_workers", "data.feature_batch_size",
-                  "data.eval_batch_size")
 
 
 def varying(runs: pd.DataFrame, keys: Sequence[str]) -> list[str]:
     """The ``keys`` (columns) with more than one distinct value (missing counts as a value)."""
     return [key for key in keys if runs[key].astype(str).nunique(dropna=False) > 1]
-
-
-def _neutral(param: str) -> bool:
-    return any(param.startswith(p) if p.endswith(".") else param == p for p in RESULT_NEUTRAL)
 
 
 def strategy_settings(runs: pd.DataFrame, params: Sequence[str]) -> list[str]:
@@ -76,13 +68,14 @@ def strategy_settings(runs: pd.DataFrame, params: Sequence[str]) -> list[str]:
 def varying_params(runs: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS,
                    beside_strategy: bool = False) -> list[str]:
     """Param columns (dotted keys, not one of the ``metrics`` columns) that differ among
-    ``runs``, other than the identity params and the :data:`RESULT_NEUTRAL` ones, sorted.
+    ``runs``, other than the identity params and the result-neutral ones (``paths.``, ...), sorted.
 
     With ``beside_strategy`` (for tables that show the strategy), a strategy's own settings
     that only differ because the strategies differ (:func:`strategy_settings`) are left out.
     """
     shown = {metric.key for metric in metrics}
-    params = [c for c in runs.columns if "." in c and c not in IDENTITY_PARAMS and not _neutral(c)
+    params = [c for c in runs.columns
+              if "." in c and c not in IDENTITY_PARAMS and not is_result_neutral(c)
               and c not in shown]
     params = varying(runs, params)
     if beside_strategy:
@@ -142,7 +135,7 @@ def group_keys(runs: pd.DataFrame, requested: Sequence[str],
 def grouped_table(runs: pd.DataFrame, requested: Sequence[str],
                   metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """One row per group: the keys, ``n_runs``, ``seeds`` (``"0,1,2"``) and for each metric
-    ``<key>_mean`` and ``<key>_std`` (NaN std for a single run)."""
+    ``<key>_mean``, ``<key>_std`` (NaN std for a single run) and ``<key>_n`` (runs with it)."""
     keys = group_keys(runs, requested, metrics)
     rows = []
     # dropna=False keeps runs whose K is missing (strategies without K) as their own group.
@@ -156,6 +149,7 @@ def grouped_table(runs: pd.DataFrame, requested: Sequence[str],
             present = data[~np.isnan(data)]
             row[f"{metric.key}_mean"] = present.mean() if len(present) else np.nan
             row[f"{metric.key}_std"] = present.std(ddof=1) if len(present) > 1 else np.nan
+            row[f"{metric.key}_n"] = len(present)
         rows.append(row)
     return sort_runs(pd.DataFrame(rows), [k for k in keys if k not in GROUP_KEYS])
 
@@ -180,7 +174,7 @@ def display_runs(table: pd.DataFrame, constant: Sequence[str] = (),
 def display_groups(table: pd.DataFrame, metrics: Sequence[MetricColumn] = METRICS) -> pd.DataFrame:
     """``grouped_table`` as text: group keys, every metric as ``mean ± std``, runs, seeds."""
     keys = [key for key in GROUP_KEYS if key in table.columns]
-    stats = {f"{metric.key}_{s}" for metric in metrics for s in ("mean", "std")}
+    stats = {f"{metric.key}_{s}" for metric in metrics for s in ("mean", "std", "n")}
     keys += [c for c in table.columns if "." in c and c not in stats]
     out = pd.DataFrame({header_of(key): table[key].map(_text) for key in keys})
     for metric in metrics:

@@ -49,4 +49,8 @@ def completed_metrics(tracking_uri: str, experiment: str, digest: str) -> dict[s
     log.info("skipping this job: its config (hash %s) already has the FINISHED run %s (%s) in "
              "experiment %r; returning that run's metrics (tracking.skip_completed=true)",
              digest, run.info.run_id, run.info.run_name, experiment)
+    from vpcframe.tracking.mlflow_run import parent_run_id_from_env
+    from vpcframe.tracking.sweep_members import note_reused_run
+
+    note_reused_run(client, run, parent_run_id_from_env())  # #21: the sweep's report has it
     return dict(run.data.metrics)

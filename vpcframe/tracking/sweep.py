@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 
 from vpcframe.tracking import names
 from vpcframe.tracking.redact import secrets_of_command_line
+from vpcframe.tracking.sweep_labels import sweep_overrides, sweep_title, swept_keys
 
 if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
     from vpcframe.tracking.mlflow_run import JobRun
@@ -60,15 +61,15 @@ class MlflowSweepCallback(Callback):
     def _start(self, config: DictConfig) -> None:
         from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
 
-        if config.tracking.get("report_at_end"):
-            _report_options(config, "check")  # a bad group-by key fails before any job runs
+        _report_options(config, "check")  # a bad group-by key fails before any job runs
         redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
         overrides = redactor(" ".join(config.hydra.overrides.task))  # no URI credentials
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
             experiment=str(config.tracking.experiment),
-            run_name=_run_name(overrides),
-            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides},
+            run_name=redactor(_run_name(config)),
+            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides,
+                  **_sweep_tags(config, redactor)},
             artifact_location=config.tracking.get("artifact_location"),
         )
         run.log_params({"sweep.overrides": overrides or "(none)"})
@@ -78,13 +79,14 @@ class MlflowSweepCallback(Callback):
         log.info("MLflow parent run %s for this sweep", run.run_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        if config.tracking.get("report_at_end") and self._run is not None:
+        if self._run is not None:
             self._report(config, self._run.run_id)
         self._end(aborted=False)
 
     def _report(self, config: DictConfig, run_id: str) -> None:
-        """Build the sweep's report on its parent run; a sweep without finished children (all
-        skipped, or all failed) gets a warning instead."""
+        """Build the sweep's report on its parent run (Table 1 as its description, the
+        headline metrics per group, the files under ``report/``; the plots with
+        ``tracking.report_at_end``); a sweep without any finished run gets a warning instead."""
         from vpcframe.report.build import build_report
         from vpcframe.report.runs import ReportError
 
@@ -93,8 +95,9 @@ class MlflowSweepCallback(Callback):
         except ReportError as exc:
             log.warning("no sweep report: %s", exc)
             return
-        log.info("sweep report (logged to parent run %s under report/, files in %s):\n%s",
-                 run_id, report.files[0].parent, report.text)
+        if config.tracking.get("report_at_end"):
+            log.info("sweep report (logged to parent run %s under report/, files in %s):\n%s",
+                     run_id, report.files[0].parent, report.text)
 
     def _end(self, aborted: bool) -> None:
         if self._run is None:
@@ -137,12 +140,27 @@ def _report_options(config: DictConfig, parent_run: str) -> Any:
         parent_run=parent_run,
         group_by=group_by,
         out_dir=Path(str(config.hydra.sweep.dir)) / "report",
+        plots=bool(config.tracking.get("report_at_end")),
     )
 
 
-def _run_name(overrides: str) -> str:
-    """``"sweep <overrides>"``, cut to :data:`MAX_RUN_NAME_LENGTH` characters (ending ``...``)."""
-    name = f"sweep {overrides}" if overrides else "sweep"
-    if len(name) > MAX_RUN_NAME_LENGTH:
-        name = name[: MAX_RUN_NAME_LENGTH - 3] + "..."
-    return name
+def _sweeper_params(config: DictConfig) -> dict[str, str]:
+    params = config.hydra.sweeper.get("params") or {}
+    return {str(k): str(v) for k, v in params.items()}
+
+
+def _run_name(config: DictConfig) -> str:
+    """The parent's name: :func:`~vpcframe.tracking.sweep_labels.sweep_title` of the sweep
+    (``paper_table1 · 12 jobs``, at most 40 characters)."""
+    return sweep_title(config.hydra.overrides.task, _sweeper_params(config))
+
+
+def _sweep_tags(config: DictConfig, redactor: Any) -> dict[str, str]:
+    """The parent's tags for the UI: its title (also on every child), the swept keys and the
+    sweeper's own params (the full list of what the sweep varies)."""
+    own = _sweeper_params(config)
+    keys = swept_keys(sweep_overrides(config.hydra.overrides.task, own))
+    tags = {names.SWEEP_TAG: redactor(_run_name(config)), names.SWEPT_KEYS_TAG: ",".join(keys)}
+    if own:
+        tags[names.SWEEPER_PARAMS_TAG] = redactor(" ".join(f"{k}={v}" for k, v in own.items()))
+    return tags

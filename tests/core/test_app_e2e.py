@@ -82,12 +82,16 @@ def test_smoke_run_tracks_params_metrics_tags_and_artifacts(smoke_run):
     for key, value in printed.items():
         assert metrics[key] == pytest.approx(value, rel=1e-5, abs=1e-9), key
     assert 0 <= metrics["test/sr_top1"] <= metrics["test/sr_top5"] <= 1
-    assert metrics["test/n_valid"] + metrics["test/n_invalid"] == metrics["data/test_images"]
+    tags = run.data.tags
+    # the data's constants are tags (#21), the same numbers as the metrics count
+    assert metrics["test/n_valid"] + metrics["test/n_invalid"] == int(tags["data/test_images"])
+    assert not any(k.startswith(("data/", "system/")) or k == "epoch" for k in metrics)
+    assert "system/train_n_decoded" in tags and "paths.outputs" not in params
+    assert tags["vpcframe.strategy"] == "location" and tags["vpcframe.seed"] == "0"
     assert any(k.startswith("train/") for k in metrics) and any(k.startswith("val/") for k in metrics)
     history = client.get_metric_history(run.info.run_id, "train/loss_epoch")
     assert len(history) == 1  # one epoch
 
-    tags = run.data.tags
     assert tags[names.VERSION_TAG]
     assert tags[names.OVERRIDES_TAG] == " ".join(overrides)
 
@@ -101,7 +105,7 @@ def test_smoke_run_tracks_params_metrics_tags_and_artifacts(smoke_run):
     assert config["tracking"]["uri"] == uri  # resolved, not an interpolation
     table = pd.read_csv(local / names.PARTITION_ARTIFACT)
     assert list(table.columns) == ["utime", "x", "y", "yaw", "label"]
-    assert len(table) == metrics["data/train_images"]
+    assert len(table) == int(tags["data/train_images"])
     assert table["label"].nunique() == metrics["partition/n_classes"]
     png = local / names.PARTITION_MAP_ARTIFACT
     with Image.open(png) as image:

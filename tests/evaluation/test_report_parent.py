@@ -159,7 +159,8 @@ def test_job_params_hold_what_changes_results_and_only_the_strategys_own_setting
     assert "strategy.kmeans" in appearance and "strategy.kmeans" not in time_params
     assert {k for k in time_params if not k.startswith("strategy.")} == \
         {k for k in appearance if not k.startswith("strategy.")}
-    assert len(time_params) <= 62
+    assert time_params["strategy"] == "time" and appearance["extractor"] == appearance["extractor.name"]
+    assert len(time_params) <= 65
 
 
 def test_job_tags_group_by_strategy_seed_sweep_and_the_other_swept_keys():

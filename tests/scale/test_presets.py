@@ -171,9 +171,9 @@ def test_a_sweep_that_cannot_start_stops_before_any_job(tmp_path):
     assert not (tmp_path / "cache").exists()
 
 
-def test_sweep_run_names_fit_mlflow_sql_stores():
-    from vpcframe.tracking.sweep import MAX_RUN_NAME_LENGTH, _run_name
+def test_sweep_run_names_fit_the_runs_table():
+    from vpcframe.tracking.sweep_labels import MAX_TITLE_LENGTH, sweep_title
 
-    assert _run_name("") == "sweep" and _run_name("seed=0,1") == "sweep seed=0,1"
-    long = _run_name("paths.outputs=/" + "x" * 400)
-    assert len(long) == MAX_RUN_NAME_LENGTH == 250 and long.endswith("...")
+    assert sweep_title(["seed=0,1"]) == "sweep seed · 2 jobs"
+    long = sweep_title(["paths.outputs=/" + "x" * 400, "strategy=" + ",".join("abcdefgh")])
+    assert long == "sweep strategy · 8 jobs" and len(long) <= MAX_TITLE_LENGTH

@@ -69,7 +69,7 @@ def test_sweep_logged_to_an_mlflow_server_on_postgresql(mlflow_server, tmp_path,
         assert config["strategy"]["name"] == params["strategy.name"]
         assert config["tracking"]["uri"] == mlflow_server.uri
         table = pd.read_csv(local / names.PARTITION_ARTIFACT)
-        assert len(table) == metrics["data/train_images"]
+        assert len(table) == int(run.data.tags["data/train_images"])  # a tag (#21)
         stored = list((mlflow_server.folder / "artifacts").rglob(names.PARTITION_ARTIFACT))
         assert any(run.info.run_id in str(path) for path in stored)
 

@@ -22,12 +22,11 @@ from vpcframe.config.check import check_argv
 from vpcframe.config.digest import config_hash
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
-from vpcframe.tracking import names
+from vpcframe.tracking import names, sweep_labels
 from vpcframe.tracking.objective import parse_objective
-from vpcframe.tracking import sweep_labels
 from vpcframe.tracking.params import job_run_name
-from vpcframe.tracking.sweep_labels import job_params, job_tags
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
+from vpcframe.tracking.sweep_labels import job_params, job_tags
 
 log = logging.getLogger("vpcframe")
 

@@ -5,16 +5,18 @@ Metric keys are ``<group>/<metric>_<stat>``: ``location/test/sr_top5_mean``, ``.
 (sample std, ddof 1; only for two runs or more) and ``..._n`` (runs with the metric). The group
 label is the strategy, then ``<key>-<value>`` for each other group key (``location_K-50``),
 with characters other than letters, digits, ``_ - .`` replaced by ``_`` (MLflow keys also
-allow ``/ : space``; ``/`` separates the label, ``:`` is refused on Windows). Sorted by key, a group's metrics stay
-together; the UI's metric filter ``sr_top5_mean`` shows one per group.
+allow ``/ : space``; ``/`` separates the label, ``:`` is refused on Windows). Sorted by key,
+a group's metrics stay together; the UI's metric filter ``sr_top5_mean`` shows one per group.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import time
 from typing import Sequence
+from urllib.parse import quote
 
 import pandas as pd
 from mlflow.entities import Metric, RunTag
@@ -24,6 +26,7 @@ from vpcframe.report.columns import MetricColumn
 from vpcframe.report.markdown import markdown_table
 from vpcframe.report.runs import RunSelection
 from vpcframe.report.table import TEXT_HEADERS, display_groups, group_keys, grouped_table
+from vpcframe.report.ui_view import share_sweep_view
 from vpcframe.tracking import names
 
 #: Characters kept in a group label.
@@ -73,18 +76,26 @@ def summary_table(selection: RunSelection, group_by: Sequence[str]) -> tuple[pd.
     return table, group_keys(selection.runs, requested, selection.metrics)
 
 
-def description(selection: RunSelection, table: pd.DataFrame) -> str:
+def compare_url(selection: RunSelection) -> str:
+    """The UI's compare view of the sweep's runs (relative to the UI's root)."""
+    runs = quote(json.dumps(list(selection.runs["run_id"]), separators=(",", ":")))
+    return f"#/compare-runs?runs={runs}&experiments={quote(json.dumps([selection.experiment_id]))}"
+
+
+def description(selection: RunSelection, table: pd.DataFrame, view_url: str | None = None) -> str:
     """The parent run's description: Table 1 (mean ± std over the seeds) as Markdown, with the
-    runs it covers and where the full report is."""
+    runs it covers, links to the UI's views of them and where the full report is."""
     earlier = f", {selection.earlier} of them from earlier runs" if selection.earlier else ""
     shown = display_groups(table, selection.metrics[:7])
+    view = f"[the runs grouped by strategy]({view_url}) · " if view_url else ""
     return "\n".join([
         f"**Table 1**: mean ± std over the seeds of {len(selection.runs)} finished runs{earlier}.",
         "",
         markdown_table(shown, TEXT_HEADERS),
         "",
-        "Metrics `<group>/<metric>_mean`, `_std`, `_n`; the full report (every metric, CSV, "
-        "plots) is under the artifacts' `report/`.",
+        f"Open {view}[compare the runs]({compare_url(selection)}). Metrics "
+        "`<group>/<metric>_mean`, `_std`, `_n`; the full report (every metric, CSV, plots) is "
+        "under the artifacts' `report/`.",
     ])
 
 
@@ -99,5 +110,9 @@ def log_parent_summary(client: MlflowClient, selection: RunSelection,
     run_id = selection.parent_run_id
     for start in range(0, len(items), _BATCH):
         client.log_batch(run_id, metrics=items[start:start + _BATCH])
-    client.log_batch(run_id, tags=[RunTag(names.NOTE_TAG, description(selection, table))])
+    parent_tags = client.get_run(run_id).data.tags
+    view = share_sweep_view(client, selection.experiment_id, run_id, list(selection.runs["run_id"]),
+                            parent_tags.get(names.SWEEP_TAG))
+    client.log_batch(run_id, tags=[RunTag(names.NOTE_TAG, description(selection, table, view)),
+                                   RunTag(names.UI_VIEW_TAG, view)])
     return metrics

@@ -5,7 +5,7 @@
   over the group's runs (its seeds). Rows are never averaged across runs whose params differ:
   K, extractor, dataset and every other run param that varies among the runs (a plugin's
   ``strategy.n_headings``, ``model.lr``, ...) are added to the group keys; only ``seed`` and
-  params that do not change results (:data:`vpcframe.tracking.sweep_labels.RESULT_NEUTRAL`) are averaged over. A strategy's
+  params that do not change results (``sweep_labels.RESULT_NEUTRAL``) are averaged over. A strategy's
   own settings that only differ because the strategies do (``strategy.kmeans`` is set by the
   appearance strategies only) are implied by the strategy column: neither table shows them
   beside it (:func:`strategy_settings`).

@@ -45,3 +45,5 @@ SYSTEM_PREFIX = "system/"
 #: The headline metrics: on a sweep's parent as ``<group>/<metric>_mean|_std|_n``.
 HEADLINE_METRICS = ("test/sr_top5", "test/sr_top1", "test/nsr_top1", "test/loss",
                     "test/loc_median_m", "partition/n_classes")
+#: Parent: the UI's saved view of the sweep's runs grouped by strategy (``#/experiments/...``).
+UI_VIEW_TAG = "vpcframe.ui_view"

@@ -21,9 +21,6 @@ if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra buil
 
 log = logging.getLogger(__name__)
 
-#: Longest run name MLflow's SQL stores keep (``VARCHAR(250)``; PostgreSQL rejects longer ones).
-MAX_RUN_NAME_LENGTH = 250
-
 
 class MlflowSweepCallback(Callback):
     """Creates the parent run at ``on_multirun_start`` and ends it at ``on_multirun_end``.
@@ -40,10 +37,12 @@ class MlflowSweepCallback(Callback):
 
     Creating the parent run prepares the store and the experiment once, under a file lock
     (:func:`vpcframe.tracking.store.prepare_store`, via ``start_job_run``), before any job
-    starts, so parallel jobs find both ready. With ``tracking.report_at_end=true`` the
-    ``vpcframe-report`` table of the sweep's children (grouped by ``tracking.report_group_by``)
-    is written to ``<sweep dir>/report`` and logged to the parent run under ``report/`` at
-    ``on_multirun_end``.
+    starts, so parallel jobs find both ready. At ``on_multirun_end`` the ``vpcframe-report``
+    table of the sweep's runs (its children and the earlier runs it reused; grouped by
+    ``tracking.report_group_by``) is written to ``<sweep dir>/report`` and logged to the parent
+    run: files under ``report/`` (with plots when ``tracking.report_at_end=true``), Table 1 as
+    its description, ``<group>/<metric>_mean|_std|_n`` metrics (:mod:`vpcframe.report.parent`).
+    The parent is named by :func:`~vpcframe.tracking.sweep_labels.sweep_title`.
     """
 
     def __init__(self) -> None:
@@ -158,9 +157,11 @@ def _run_name(config: DictConfig) -> str:
 def _sweep_tags(config: DictConfig, redactor: Any) -> dict[str, str]:
     """The parent's tags for the UI: its title (also on every child), the swept keys and the
     sweeper's own params (the full list of what the sweep varies)."""
-    own = _sweeper_params(config)
-    keys = swept_keys(sweep_overrides(config.hydra.overrides.task, own))
-    tags = {names.SWEEP_TAG: redactor(_run_name(config)), names.SWEPT_KEYS_TAG: ",".join(keys)}
+    task = [str(o) for o in config.hydra.overrides.task]
+    overrides = sweep_overrides(task, _sweeper_params(config))
+    tags = {names.SWEEP_TAG: redactor(_run_name(config)),
+            names.SWEPT_KEYS_TAG: ",".join(swept_keys(overrides))}
+    own = overrides[: len(overrides) - len(task)]  # those the command line does not override
     if own:
-        tags[names.SWEEPER_PARAMS_TAG] = redactor(" ".join(f"{k}={v}" for k, v in own.items()))
+        tags[names.SWEEPER_PARAMS_TAG] = redactor(" ".join(own))
     return tags

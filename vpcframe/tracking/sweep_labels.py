@@ -1,8 +1,5 @@
-"""What tells the runs of a sweep apart in the MLflow UI: the parent's short title, the tags
-that the runs table's "Group by" uses, and the params a reader of a job's run needs.
-
-See docs/TRACKING.md ("What a run records", "Compare in the UI") for the names.
-"""
+"""What tells runs apart in the MLflow UI: a sweep's short title, the tags the runs table's
+"Group by" uses, the params a reader needs (docs/TRACKING.md, "What a run records")."""
 
 from __future__ import annotations
 
@@ -10,12 +7,10 @@ import math
 from typing import Any, Iterable, Mapping
 
 from vpcframe.tracking import names
-from vpcframe.tracking.params import flatten_config
+from vpcframe.tracking.params import _lookup, flatten_config
 
 #: Longest parent run title: what the runs table shows without cutting it.
 MAX_TITLE_LENGTH = 40
-TAG_PREFIX = "vpcframe."
-
 #: Config keys (or prefixes ending in ``.``) that change no result: where things go, how fast
 #: they run, how often they are logged or saved, where they resume from. Not logged as params
 #: (the whole config is the run's ``config.yaml``); reports average over them.
@@ -23,8 +18,10 @@ RESULT_NEUTRAL = ("paths.", "tracking.", "plots.", "hydra.", "resume", "trainer.
                   "trainer.num_threads", "trainer.ckpt_path", "trainer.checkpoint_every_n_steps",
                   "trainer.log_every_n_steps", "data.num_workers", "data.feature_batch_size",
                   "data.eval_batch_size", "extractor.weights_path")
-#: Session ``info`` keys whose value depends on the cache state (decodes done by this run).
-CACHE_DEPENDENT = ("n_decoded", "image_cache")
+#: Config groups whose choice is also a param under the group's name (``strategy: location``):
+#: it sorts before the group's own settings, so MLflow's compare view (which plots the first
+#: three differing params, alphabetically) shows the strategy, not its private settings.
+CHOICE_PARAMS = ("dataset", "extractor", "strategy")
 
 
 def is_result_neutral(key: str) -> bool:
@@ -33,14 +30,11 @@ def is_result_neutral(key: str) -> bool:
 
 
 def job_params(resolved: Mapping[str, Any]) -> dict[str, str]:
-    """The MLflow params of a job: the flattened resolved config without the
-    :data:`RESULT_NEUTRAL` keys. A strategy's params are its own config's keys only."""
-    return {k: v for k, v in flatten_config(resolved).items() if not is_result_neutral(k)}
-
-
-def _short(key: str) -> str:
-    """``strategy.K`` → ``K``, ``trainer.max_epochs`` → ``max_epochs``, ``strategy`` kept."""
-    return key.rsplit(".", 1)[-1]
+    """A job's MLflow params: the :data:`CHOICE_PARAMS` and the flattened resolved config without
+    the :data:`RESULT_NEUTRAL` keys (a strategy's params are its own config's keys only)."""
+    params = {g: str(_lookup(resolved, g)) for g in CHOICE_PARAMS if isinstance(resolved.get(g), Mapping)}
+    params.update((k, v) for k, v in flatten_config(resolved).items() if not is_result_neutral(k))
+    return params
 
 
 def _parse(overrides: Iterable[str]) -> list[Any]:
@@ -50,23 +44,23 @@ def _parse(overrides: Iterable[str]) -> list[Any]:
 
 
 def _n_values(override: Any) -> int | None:
-    if not override.is_sweep_override():
-        return 1
+    """How many values ``override`` gives its key; ``None`` for an interval (Optuna) or a glob."""
     from hydra.core.override_parser.types import ValueType
 
+    if not override.is_sweep_override():
+        return 1
     if override.is_discrete_sweep() and override.value_type != ValueType.GLOB_CHOICE_SWEEP:
         return len(list(override.sweep_string_iterator()))
-    return None  # an interval (Optuna) or a glob: known to the sweeper only
+    return None
 
 
 def sweep_overrides(task: Iterable[str], sweeper_params: Mapping[str, Any] | None) -> list[str]:
-    """The overrides that define a sweep's jobs: ``hydra.sweeper.params`` (``key: values``)
-    first, then the command line's ``task`` overrides (which win for the same key, as in
-    Hydra's basic sweeper)."""
+    """The overrides that define a sweep's jobs: ``hydra.sweeper.params`` (``key: values``) that
+    the command line's ``task`` overrides do not set (they win, as in Hydra's basic sweeper),
+    then ``task``."""
     task = [str(o) for o in task]
     given = {o.split("=", 1)[0].lstrip("+~") for o in task}
-    own = [f"{k}={v}" for k, v in (sweeper_params or {}).items() if k not in given]
-    return own + task
+    return [f"{k}={v}" for k, v in (sweeper_params or {}).items() if k not in given] + task
 
 
 def swept_keys(overrides: Iterable[str]) -> list[str]:
@@ -76,76 +70,55 @@ def swept_keys(overrides: Iterable[str]) -> list[str]:
 
 
 def sweep_title(task: Iterable[str], sweeper_params: Mapping[str, Any] | None = None) -> str:
-    """The parent run's name: what the sweep is, in at most :data:`MAX_TITLE_LENGTH` characters.
-
-    ``experiment=paper_table1`` → ``paper_table1 · 12 jobs``; ``strategy=time,location
-    seed=0,1,2,3`` → ``sweep strategy×seed · 8 jobs``; the job count is left out when the sweeper
-    alone knows it (an interval or glob). The head is cut (ending ``…``), never the count.
-    """
+    """The parent run's name, at most :data:`MAX_TITLE_LENGTH` characters: ``paper_table1 · 12
+    jobs`` (an experiment preset, plus the keys the command line sweeps), ``sweep strategy×seed
+    · 8 jobs`` otherwise; no count for an interval or glob sweep. The head is cut (``…``)."""
     task = [str(o) for o in task]
     parsed = _parse(sweep_overrides(task, sweeper_params))
     experiment = next((o.value() for o in parsed if o.key_or_group == "experiment"
                        and not o.is_sweep_override()), None)
+    keys = swept_keys(task if experiment else sweep_overrides(task, sweeper_params))
+    head = f"{experiment or 'sweep'} {'×'.join(k.rsplit('.', 1)[-1] for k in keys)}".strip()
     counts = [_n_values(o) for o in parsed if not o.is_hydra_override()]
-    on_command_line = [_short(k) for k in swept_keys(task)]
-    if not experiment:  # then every swept key is named
-        on_command_line = [_short(k) for k in swept_keys(sweep_overrides(task, sweeper_params))]
-    head = " ".join([str(experiment or "sweep"), "×".join(on_command_line)]).strip()
     n = None if None in counts else math.prod(counts)
     tail = "" if n is None else f" · {n} job{'s' if n != 1 else ''}"
     room = MAX_TITLE_LENGTH - len(tail)
-    if len(head) > room:
-        head = head[: room - 1].rstrip() + "…"
-    return head + tail
-
-
-def _lookup(config: Mapping[str, Any], dotted: str) -> Any:
-    node: Any = config
-    for part in dotted.split("."):
-        node = node.get(part) if isinstance(node, Mapping) else None
-    return node.get("name") if isinstance(node, Mapping) else node  # a group: its plugin name
+    return (head if len(head) <= room else head[: room - 1].rstrip() + "…") + tail
 
 
 def job_tags(resolved: Mapping[str, Any], parent_tags: Mapping[str, str] | None) -> dict[str, str]:
-    """The grouping tags of a job's run: ``vpcframe.strategy``, ``vpcframe.seed`` and, in a sweep
-    (``parent_tags``: the parent run's tags), ``vpcframe.sweep`` and ``vpcframe.<key>`` for each
-    other swept key (``vpcframe.strategy.K``)."""
+    """A job's grouping tags: ``vpcframe.strategy``, ``vpcframe.seed`` and, in a sweep
+    (``parent_tags``: its parent run's tags), ``vpcframe.sweep`` and ``vpcframe.<key>`` for
+    each other swept key (``vpcframe.strategy.K``)."""
     tags = {names.STRATEGY_TAG: str(_lookup(resolved, "strategy")),
             names.SEED_TAG: str(resolved.get("seed"))}
-    if parent_tags:
-        if names.SWEEP_TAG in parent_tags:
-            tags[names.SWEEP_TAG] = parent_tags[names.SWEEP_TAG]
-        for key in filter(None, parent_tags.get(names.SWEPT_KEYS_TAG, "").split(",")):
-            if key not in ("strategy", "seed"):
-                tags[TAG_PREFIX + key] = str(_lookup(resolved, key))
+    parent_tags = parent_tags or {}
+    if names.SWEEP_TAG in parent_tags:
+        tags[names.SWEEP_TAG] = parent_tags[names.SWEEP_TAG]
+    for key in parent_tags.get(names.SWEPT_KEYS_TAG, "").split(","):
+        if key not in ("", "strategy", "seed"):
+            tags[f"vpcframe.{key}"] = str(_lookup(resolved, key))
     return tags
-
-
-def _text(value: float) -> str:
-    return str(int(value)) if float(value).is_integer() else repr(float(value))
 
 
 def session_tags(info: Mapping[str, float]) -> dict[str, str]:
-    """The ``data/*`` values of the sessions (``data/train_images``, ``data/test_camera``: the
-    same for every run on the same data) as tags under the same names; the cache-dependent ones
-    (:data:`CACHE_DEPENDENT`: ``data/train_n_decoded``) as ``system/train_n_decoded``."""
-    tags = {}
-    for key, value in info.items():
-        if any(key.endswith("_" + c) for c in CACHE_DEPENDENT):
-            key = names.SYSTEM_PREFIX + key.split("/", 1)[-1]
-        tags[key] = _text(value)
-    return tags
+    """The sessions' ``data/*`` numbers (constants of the data: ``data/train_images``) as tags
+    of the same names; those that depend on the image cache's state (``data/train_n_decoded``)
+    as ``system/train_n_decoded``."""
+    def text(value: float) -> str:
+        return str(int(value)) if float(value).is_integer() else repr(float(value))
+
+    return {(names.SYSTEM_PREFIX + key[5:] if key.endswith("_n_decoded") else key): text(value)
+            for key, value in info.items()}
 
 
 def parent_tags(run: Any) -> dict[str, str] | None:
-    """The tags of the sweep parent of the job's ``run`` (a ``JobRun``), or ``None`` outside a
-    sweep (or when the parent cannot be read: the job's tags then lack the sweep's)."""
+    """The tags of the sweep parent of the job's ``run`` (a ``JobRun``); ``None`` outside a sweep
+    or when it cannot be read (the job's run then lacks the sweep's tags)."""
     from vpcframe.tracking.mlflow_run import parent_run_id_from_env
 
-    parent = parent_run_id_from_env()
-    if not parent:
-        return None
     try:
-        return dict(run.client.get_run(parent).data.tags)
+        parent = parent_run_id_from_env()
+        return dict(run.client.get_run(parent).data.tags) if parent else None
     except Exception:  # noqa: BLE001 - a label, not a result
         return None

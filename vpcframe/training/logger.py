@@ -19,5 +19,11 @@ class SharedRunMLFlowLogger(MLFlowLogger):
         super().__init__(tracking_uri=tracking_uri, run_id=run_id, log_model=False)
 
     @rank_zero_only
+    def log_metrics(self, metrics, step=None) -> None:  # noqa: D102
+        # #21: Lightning adds "epoch" to every logged dict; its last value is max_epochs - 1 in
+        # every run (constant by construction); MLflow's step already orders the curves.
+        super().log_metrics({k: v for k, v in metrics.items() if k != "epoch"}, step)
+
+    @rank_zero_only
     def finalize(self, status: str = "success") -> None:  # noqa: D102 - see class docstring
         return None

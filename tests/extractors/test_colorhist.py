@@ -70,3 +70,12 @@ def test_backbone_is_a_small_random_cnn():
     assert out.shape == (2, 32)
     again, _ = extractor.build_backbone()
     assert torch.equal(backbone.features[0][0].weight, again.features[0][0].weight)  # seeded
+
+
+def test_config_accepts_exactly_the_colour_spaces_and_norms_the_module_implements():
+    from vpcframe.extractors import colorhist, histogram
+
+    assert set(colorhist.COLOR_SPACES) == set(histogram.COLOR_CONVERSIONS)
+    assert set(colorhist.NORMS) == set(histogram.NORM_ORDERS)
+    with pytest.raises(ValueError, match=r"extractor\.color_space"):
+        ColorHistConfig(color_space="lab")

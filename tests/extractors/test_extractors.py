@@ -114,7 +114,6 @@ def test_preprocess_resizes_to_input_size():
         (EfficientNetLite0Config, {"dropout": 1.0}, "extractor.dropout"),
         (EfficientNetLite0Config, {"drop_connect": -0.1}, "extractor.drop_connect"),
         (EfficientNetLite0Config, {"image_size": 4096}, "extractor.image_size"),
-        (ColorHistConfig, {"weights": "imagenet"}, "extractor.weights"),
         (ColorHistConfig, {"bins": [8, 4]}, "extractor.bins"),
         (ColorHistConfig, {"bins": [8, 0, 4]}, "extractor.bins"),
         (ColorHistConfig, {"grid": 0}, "extractor.grid"),

@@ -22,8 +22,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
-from vpcframe.extractors.network import NetworkExtractor, NetworkSpec
-from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionWeights
+from vpcframe.extractors.base import TorchExtractor
+from vpcframe.extractors.network import NetworkSpec, check_network_config
+from vpcframe.extractors.weights import TorchvisionWeights
+from vpcframe.plugins.contracts import ExtractorConfig
 from vpcframe.validation import check_bool
 
 if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
@@ -34,20 +36,25 @@ FC7_DIM = 4096
 
 
 @dataclass
-class AlexNetConfig(TorchvisionConfig):
-    """AlexNet options (plus those of :class:`TorchvisionConfig`).
+class AlexNetConfig(ExtractorConfig):
+    """AlexNet options.
 
     Attributes:
+        weights, weights_path, image_size (default 224, at least 64), init_seed: see
+            :func:`~vpcframe.extractors.network.check_network_config`.
+        download: with ``weights=imagenet``, allow downloading the torchvision file when it is
+            not in the torch hub cache (``false`` never touches the network).
         fc6_relu: descriptor after fc6's ReLU (true, as in the paper) or the raw fc6 output.
     """
 
-    MIN_IMAGE_SIZE: ClassVar[int] = 64
-
     image_size: int = 224
+    init_seed: int = 0
+    download: bool = True
     fc6_relu: bool = True
 
     def __post_init__(self) -> None:
-        super().__post_init__()
+        check_network_config(self, min_image_size=64)
+        check_bool("extractor.download", self.download)
         check_bool("extractor.fc6_relu", self.fc6_relu)
 
 
@@ -69,7 +76,7 @@ def _trunk(full: nn.Module, config: AlexNetConfig, descriptor: bool) -> nn.Modul
     return AlexNetTrunk(full.features, full.avgpool, full.classifier[:end])
 
 
-class AlexNetExtractor(NetworkExtractor):
+class AlexNetExtractor(TorchExtractor):
     """``alexnet``: descriptor = fc6 (4096-d, after ReLU unless ``fc6_relu=false``); backbone =
     conv1..fc7 with ReLU and dropout (F = 4096), as the paper fine-tunes it with a new head."""
 

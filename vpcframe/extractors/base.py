@@ -1,86 +1,40 @@
-"""What the built-in extractors share: the weights fields' validation, the construction checks,
-preprocessing, seeded construction and the fingerprint that keys the feature cache.
+"""The one base of the built-in extractors, :class:`TorchExtractor`: it holds, once, what they
+share: the construction checks, the fingerprint that keys the feature cache, the preprocessing,
+the weights sources (``imagenet`` | ``path`` | ``none``) and, for a CNN described by a
+:class:`~vpcframe.extractors.network.NetworkSpec`, its models.
 
-:class:`BaseExtractor` is the common implementation for an extractor without a network of its
-own (``colorhist``, or a plugin's); its subclasses provide :meth:`BaseExtractor.descriptor_options`,
-:meth:`BaseExtractor.weights_identity`, :meth:`BaseExtractor.layer_groups` and the two builders of
-the :class:`~vpcframe.plugins.contracts.Extractor` contract. The CNN extractors are
-:class:`~vpcframe.extractors.network.NetworkExtractor` (described by a ``NetworkSpec``), which
-use the same :func:`check_construction` and :func:`descriptor_fingerprint`.
+A CNN extractor is a subclass that names its ``config_class`` and its ``network`` spec
+(``vpcframe/extractors/resnet.py`` is the shortest example). An extractor without a network
+spec (``colorhist``) sets no ``network`` and gives its own ``descriptor_dim``,
+``descriptor_options``, ``layer_groups`` and model builders; it has no weights to resolve.
+Every class is two levels below the :class:`~vpcframe.plugins.contracts.Extractor` contract at
+most (tests/extractors/test_structure.py).
 """
 
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
-from vpcframe.extractors.preprocess import (
-    IMAGENET_MEAN,
-    IMAGENET_STD,
-    RESIZE_MODE,
-    normalize_images,
+from vpcframe.extractors.network import NetworkSpec, without_head
+from vpcframe.extractors.preprocess import IMAGENET_MEAN, IMAGENET_STD, RESIZE_MODE, normalize_images
+from vpcframe.extractors.weights import (
+    WeightsMismatchError,
+    apply_state_dict,
+    file_identity,
+    load_state_dict_file,
 )
-from vpcframe.plugins.contracts import Extractor, ExtractorConfig
-from vpcframe.validation import check_choice, check_int
+from vpcframe.plugins.contracts import Extractor, PluginConfig
 
 if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
     import torch
+    from torch import nn
 
 #: Bumped whenever the code that computes descriptors changes their values; part of the
 #: fingerprint, so old cache entries are not reused.
 DESCRIPTOR_CODE_VERSION = 1
-
-MAX_IMAGE_SIZE = 1024
-
-
-def check_weights_fields(config: ExtractorConfig, choices: tuple[str, ...]) -> None:
-    """Validate ``weights`` against ``choices`` and ``weights_path`` against ``weights``.
-
-    ``weights_path`` is required with ``weights=path`` and refused otherwise (a path given with
-    ``imagenet`` would otherwise be silently ignored). Whether the file exists is checked when
-    the extractor is constructed.
-    """
-    check_choice("extractor.weights", config.weights, choices)
-    path = config.weights_path
-    if config.weights == "path":
-        if not isinstance(path, str) or not path.strip():
-            raise ValueError(
-                "extractor.weights_path must name a state-dict file when extractor.weights=path, "
-                f"got {path!r}"
-            )
-    elif path not in (None, ""):
-        raise ValueError(
-            f"extractor.weights_path is only used with extractor.weights=path, but "
-            f"extractor.weights={config.weights!r}; set extractor.weights=path or drop the path"
-        )
-
-
-@dataclass
-class NetworkExtractorConfig(ExtractorConfig):
-    """Config of a CNN extractor.
-
-    Attributes:
-        weights: ``imagenet`` | ``path`` | ``none``.
-        weights_path: state-dict file, required with ``weights=path`` (and only then).
-        image_size: side in pixels of the network input (images are resized to it if needed).
-        init_seed: seed of the random initialisation used with ``weights=none`` (and for any
-            layer a checkpoint does not cover), so that descriptors are reproducible.
-    """
-
-    #: Smallest image side the architecture accepts.
-    MIN_IMAGE_SIZE: ClassVar[int] = 32
-    #: Accepted values of ``weights``.
-    WEIGHTS: ClassVar[tuple[str, ...]] = ("imagenet", "path", "none")
-
-    init_seed: int = 0
-
-    def __post_init__(self) -> None:
-        check_weights_fields(self, self.WEIGHTS)
-        check_int("extractor.image_size", self.image_size, self.MIN_IMAGE_SIZE, MAX_IMAGE_SIZE)
-        check_int("extractor.init_seed", self.init_seed, 0)
 
 
 @contextlib.contextmanager
@@ -94,98 +48,168 @@ def seeded_init(seed: int) -> Iterator[None]:
         yield
 
 
-def check_construction(extractor: Extractor, config: ExtractorConfig) -> None:
-    """The checks of an extractor's constructor: ``config`` is an instance of the extractor's
-    ``config_class`` (:class:`TypeError` otherwise), and with ``weights=path`` the file exists
-    (:class:`FileNotFoundError` naming ``extractor.weights_path`` otherwise)."""
-    config_class = type(extractor).config_class
-    if not isinstance(config, config_class):
-        raise TypeError(
-            f"{type(extractor).__name__} needs a {config_class.__name__}, got {type(config).__name__}"
-        )
-    if config.weights == "path":
-        path = Path(str(config.weights_path)).expanduser()
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"extractor.weights_path: no weights file at {str(path)!r} "
-                "(extractor.weights=path needs a state dict saved with torch.save)"
-            )
+class TorchExtractor(Extractor):
+    """The built-in extractors' implementation of the :class:`Extractor` contract.
 
-
-def descriptor_fingerprint(extractor: Extractor, weights: dict[str, Any], descriptor: dict[str, Any],
-                           mean: Sequence[float], std: Sequence[float]) -> dict[str, Any]:
-    """The feature-cache key of ``extractor``: its class, :data:`DESCRIPTOR_CODE_VERSION`, the
-    descriptor length, ``weights`` (the identity of the weights), its preprocessing (input size,
-    ``mean``/``std`` of :func:`normalize_images`, :data:`RESIZE_MODE`) and ``descriptor`` (the
-    options that change the descriptor values)."""
-    # The class, not the entry-point name, identifies the code: an extractor built by hand
-    # and one built by the registry share cache entries.
-    cls = type(extractor)
-    return {
-        "class": f"{cls.__module__}.{cls.__qualname__}",
-        "code_version": DESCRIPTOR_CODE_VERSION,
-        "descriptor_dim": extractor.descriptor_dim,
-        "weights": weights,
-        "preprocess": {
-            "size": extractor.input_size,
-            "mean": list(mean),
-            "std": list(std),
-            "resize": RESIZE_MODE,
-        },
-        "descriptor": descriptor,
-    }
-
-
-class BaseExtractor(Extractor):
-    """Common implementation of the :class:`Extractor` contract.
-
-    Preprocessing is :func:`~vpcframe.extractors.preprocess.normalize_images` with
-    :attr:`mean`/:attr:`std` at :attr:`input_size`. Subclasses give the weights identity and the
-    descriptor options; :meth:`fingerprint` combines them with the preprocessing.
+    Preprocessing is :func:`~vpcframe.extractors.preprocess.normalize_images` with :attr:`mean`
+    and :attr:`std` at :attr:`input_size`. :meth:`fingerprint` combines the class,
+    :meth:`weights_identity`, that preprocessing and :meth:`descriptor_options`.
     """
 
+    #: The CNN this extractor is (``None``: the subclass builds its own models).
+    network: ClassVar[NetworkSpec | None] = None
     mean: ClassVar[tuple[float, float, float]] = IMAGENET_MEAN
     std: ClassVar[tuple[float, float, float]] = IMAGENET_STD
 
-    def __init__(self, config: ExtractorConfig) -> None:
-        check_construction(self, config)
+    def __init__(self, config: PluginConfig) -> None:
+        """Raises :class:`TypeError` if ``config`` is not of the class's ``config_class``, and
+        :class:`FileNotFoundError` naming ``extractor.weights_path`` if ``weights=path`` names
+        no file."""
+        config_class = type(self).config_class
+        if not isinstance(config, config_class):
+            raise TypeError(f"{type(self).__name__} needs a {config_class.__name__}, "
+                            f"got {type(config).__name__}")
+        if self._weights(config) == "path" and not self._weights_file(config).is_file():
+            raise FileNotFoundError(
+                f"extractor.weights_path: no weights file at {str(self._weights_file(config))!r} "
+                "(extractor.weights=path needs a state dict saved with torch.save)")
         super().__init__(config)
+        self._state_memo: dict[str, torch.Tensor] | None = None
 
-    # -- identity -----------------------------------------------------------------------------
+    @staticmethod
+    def _weights(config: Any) -> str:
+        """``config.weights``; ``"none"`` for a config without weights (``colorhist``)."""
+        return getattr(config, "weights", "none")
+
+    @staticmethod
+    def _weights_file(config: Any) -> Path:
+        return Path(str(config.weights_path)).expanduser()
+
+    # -- identity -------------------------------------------------------------------------------
     @property
     def plugin_name(self) -> str:
         """The entry-point name (``config.name``), or the class name when constructed by hand."""
         return self.config.name or type(self).__name__
 
+    @property
+    def descriptor_dim(self) -> int:
+        return self._spec().descriptor_dim
+
     def descriptor_options(self) -> dict[str, Any]:
         """JSON-able options that change the descriptor values (e.g. ``fc6_relu``)."""
-        return {}
+        return {} if self.network is None else self.network.descriptor_options(self.config)
+
+    def layer_groups(self) -> list[str]:
+        """Parameter-name prefixes of the backbone from input to output, each ending with a dot
+        (freezing the first ``n`` freezes the ``n`` lowest stages; see ``model.frozen``)."""
+        return [] if self.network is None else list(self.network.layer_groups)
 
     def weights_identity(self) -> dict[str, Any]:
-        """JSON-able identity of the weights the descriptor model uses."""
-        raise NotImplementedError
+        """JSON-able identity of the configured weights (the file's content for ``path``)."""
+        weights = self._weights(self.config)
+        if self.network is None:
+            return {"source": "none"}  # nothing pretrained: the descriptor has no weights
+        if weights == "path":
+            return {"source": "path", **file_identity(self._weights_file(self.config))}
+        if weights == "none":
+            import torch
+
+            return {"source": "random", "init_seed": self.config.init_seed,
+                    "torch": torch.__version__.split("+")[0]}
+        return {"source": "imagenet", **self.network.imagenet.identity()}
 
     def fingerprint(self) -> dict[str, Any]:
-        """Identity of weights, preprocessing and descriptor options (the feature-cache key)."""
-        return descriptor_fingerprint(self, self.weights_identity(), self.descriptor_options(),
-                                      self.mean, self.std)
+        """The feature-cache key: the class (not the entry-point name: an extractor built by
+        hand and one built by the registry share entries), :data:`DESCRIPTOR_CODE_VERSION`, the
+        descriptor length, the weights, the preprocessing and the descriptor options."""
+        cls = type(self)
+        return {
+            "class": f"{cls.__module__}.{cls.__qualname__}",
+            "code_version": DESCRIPTOR_CODE_VERSION,
+            "descriptor_dim": self.descriptor_dim,
+            "weights": self.weights_identity(),
+            "preprocess": {"size": self.input_size, "mean": list(self.mean),
+                           "std": list(self.std), "resize": RESIZE_MODE},
+            "descriptor": self.descriptor_options(),
+        }
 
-    # -- tensors ------------------------------------------------------------------------------
+    # -- weights --------------------------------------------------------------------------------
+    def _weights_source(self) -> str:
+        if self._weights(self.config) == "path":
+            return f"extractor.weights_path {str(self.config.weights_path)!r}"
+        return f"the ImageNet weights of {self.plugin_name}"
+
+    def _state(self) -> Mapping[str, torch.Tensor] | None:
+        """The state dict to load (``None`` without pretrained weights), read once per instance."""
+        weights = self._weights(self.config)
+        if self.network is None or weights == "none":
+            return None
+        if self._state_memo is None:
+            if weights == "path":
+                self._state_memo = load_state_dict_file(str(self.config.weights_path))
+            else:
+                self._state_memo = self.network.imagenet.state(self.config)
+        return self._state_memo
+
+    def ensure_weights(self) -> None:
+        """Resolve the weights now (read, or download when allowed), so that a missing file
+        fails before any long work. Raises the errors of :mod:`vpcframe.extractors.weights`."""
+        self._state()
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Loaded state dicts are a cache: do not ship them to spawned processes.
+        return {**self.__dict__, "_state_memo": None}
+
+    # -- models ---------------------------------------------------------------------------------
     def preprocess(self, images: Any) -> torch.Tensor:
         """``(B, H, W, 3)`` uint8 tensor → ``(B, 3, S, S)`` float32 in channels-last memory (the
         layout extraction hands models, so nothing is copied again), ``S = input_size``, resized
         if ``H`` or ``W`` differ from ``S``, normalised with :attr:`mean`/:attr:`std`."""
         return normalize_images(images, self.input_size, self.mean, self.std, channels_last=True)
 
-    def layer_groups(self) -> list[str]:
-        """Parameter-name prefixes of the backbone from input to output, each ending with a dot.
+    def _spec(self) -> NetworkSpec:
+        if self.network is None:
+            raise NotImplementedError(f"{type(self).__name__} has no network spec: it must "
+                                      "define this method itself")
+        return self.network
 
-        Freezing the parameters that start with the first ``n`` prefixes freezes the ``n``
-        lowest stages (``model.frozen`` takes such prefixes).
+    def build_full_model(self, require_head: bool = False) -> nn.Module:
+        """The complete ImageNet network with the configured weights, in training mode.
+
+        Layers the checkpoint does not cover keep their seeded random init; with
+        ``require_head`` a checkpoint without the ImageNet head is an error.
         """
-        return []
+        spec = self._spec()
+        with seeded_init(self.config.init_seed):
+            model = spec.architecture(self.config)
+        state = self._state()
+        if state is not None:
+            missing = apply_state_dict(model, state, source=self._weights_source(),
+                                       optional_prefixes=spec.head_prefixes)
+            if missing and require_head:
+                raise WeightsMismatchError(
+                    f"{self._weights_source()} has no ImageNet classifier head "
+                    f"(missing {', '.join(sorted(missing))}); it can give descriptors and a "
+                    "backbone, not ImageNet predictions"
+                )
+        return model
 
-    def ensure_weights(self) -> None:
-        """Resolve the weights now (read, or download when allowed), so that a missing file
-        fails before any long work. Raises the errors of :mod:`vpcframe.extractors.weights`."""
+    def build_imagenet_classifier(self) -> nn.Module:
+        """The full 1000-way ImageNet classifier in eval mode: preprocessed ``(B, 3, S, S)`` →
+        ``(B, 1000)`` logits. For sanity checks of the weights (and of :meth:`preprocess`)."""
+        return self.build_full_model(require_head=True).eval()
 
+    def _trunk(self, descriptor: bool) -> nn.Module:
+        full = self.build_full_model()
+        spec = self._spec()
+        if spec.trunk is None:
+            return without_head(full, spec.head)
+        return spec.trunk(full, self.config, descriptor)
+
+    def build_descriptor_model(self) -> nn.Module:
+        """``(B, 3, S, S)`` → ``(B, descriptor_dim)``, in eval mode."""
+        return self._trunk(descriptor=True).eval()
+
+    def build_backbone(self) -> tuple[nn.Module, int]:
+        """A fresh ``(module, feature_dim)`` with the configured weights, in training mode."""
+        return self._trunk(descriptor=False), self._spec().feature_dim

@@ -1,21 +1,26 @@
 """``colorhist``: a classical colour-histogram descriptor (no network), for fast baselines and
 tests. Its backbone is a small CNN with random initialisation (NOT pretrained), so that
-``extractor=colorhist`` still trains end to end, fast."""
+``extractor=colorhist`` still trains end to end, fast.
+
+Nothing is pretrained, so its config has no ``weights``/``weights_path`` (it derives from
+:class:`~vpcframe.plugins.contracts.PluginConfig`, not from ``ExtractorConfig``):
+``extractor.weights=...`` is refused as a key colorhist does not have. The torch modules are
+in :mod:`vpcframe.extractors.histogram` (imported when a model is built)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, List
 
-from vpcframe.extractors.base import BaseExtractor, check_weights_fields, seeded_init
-from vpcframe.plugins.contracts import ExtractorConfig
+from vpcframe.extractors.base import TorchExtractor, seeded_init
+from vpcframe.plugins.contracts import PluginConfig
 from vpcframe.validation import check_choice, check_int
 
 if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
     from torch import nn
 
-#: Accepted ``extractor.color_space`` and ``extractor.norm`` values (shared with
-#: :mod:`vpcframe.extractors.histogram`, which holds the torch modules).
+#: Accepted ``extractor.color_space`` and ``extractor.norm`` values (those that
+#: :class:`~vpcframe.extractors.histogram.ColorHistogram` implements).
 COLOR_SPACES = ("hsv", "rgb")
 NORMS = ("l1", "l2")
 
@@ -23,11 +28,10 @@ MAX_DESCRIPTOR_DIM = 1 << 16
 
 
 @dataclass
-class ColorHistConfig(ExtractorConfig):
+class ColorHistConfig(PluginConfig):
     """Colour-histogram options.
 
     Attributes:
-        weights: only ``none`` (nothing is pretrained).
         image_size: side in pixels the images are loaded/resized at (default 64).
         color_space: ``hsv`` or ``rgb``.
         bins: number of intervals of each of the three channels (joint histogram).
@@ -38,9 +42,6 @@ class ColorHistConfig(ExtractorConfig):
         init_seed: seed of the CNN's random initialisation.
     """
 
-    WEIGHTS: ClassVar[tuple[str, ...]] = ("none",)
-
-    weights: str = "none"
     image_size: int = 64
     color_space: str = "hsv"
     bins: List[int] = field(default_factory=lambda: [8, 4, 4])
@@ -51,7 +52,6 @@ class ColorHistConfig(ExtractorConfig):
     init_seed: int = 0
 
     def __post_init__(self) -> None:
-        check_weights_fields(self, self.WEIGHTS)
         check_choice("extractor.color_space", self.color_space, COLOR_SPACES)
         check_choice("extractor.norm", self.norm, NORMS)
         bins = list(self.bins) if isinstance(self.bins, (list, tuple)) else self.bins
@@ -74,7 +74,7 @@ class ColorHistConfig(ExtractorConfig):
             )
 
 
-class ColorHistExtractor(BaseExtractor):
+class ColorHistExtractor(TorchExtractor):
     """``colorhist``: descriptor = joint colour histogram (``prod(bins) · grid²``-d);
     backbone = :class:`SmallConvNet`, randomly initialised with ``init_seed``."""
 
@@ -91,9 +91,6 @@ class ColorHistExtractor(BaseExtractor):
         cfg = self.config
         return {"color_space": cfg.color_space, "bins": list(cfg.bins), "grid": cfg.grid,
                 "norm": cfg.norm}
-
-    def weights_identity(self) -> dict[str, Any]:
-        return {"source": "none"}  # the descriptor has no weights
 
     def layer_groups(self) -> list[str]:
         return [f"features.{i}." for i in range(self.config.backbone_stages)]

@@ -7,7 +7,6 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from vpcframe.extractors.colorhist import COLOR_SPACES, NORMS
 from vpcframe.extractors.preprocess import denormalize_images
 
 
@@ -26,6 +25,18 @@ def rgb_to_hsv(rgb: torch.Tensor) -> torch.Tensor:
     sat = torch.where(maxc > 0, delta / torch.where(maxc > 0, maxc, torch.ones_like(maxc)),
                       torch.zeros_like(maxc))
     return torch.stack([hue, sat, maxc], dim=1)
+
+
+def rgb_identity(rgb: torch.Tensor) -> torch.Tensor:
+    return rgb
+
+
+#: The colour spaces (name → conversion of ``(B, 3, H, W)`` RGB in [0, 1]) and norms (name → the
+#: order of the vector norm) :class:`ColorHistogram` implements; ``extractor.color_space`` and
+#: ``extractor.norm`` are validated against the same names by
+#: :class:`~vpcframe.extractors.colorhist.ColorHistConfig` (tests/extractors/test_colorhist.py).
+COLOR_CONVERSIONS = {"hsv": rgb_to_hsv, "rgb": rgb_identity}
+NORM_ORDERS = {"l1": 1, "l2": 2}
 
 
 class ColorHistogram(nn.Module):
@@ -49,10 +60,10 @@ class ColorHistogram(nn.Module):
         norm: str = "l1",
     ) -> None:
         super().__init__()
-        if color_space not in COLOR_SPACES:
-            raise ValueError(f"color_space must be one of {COLOR_SPACES}, got {color_space!r}")
-        if norm not in NORMS:
-            raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
+        if color_space not in COLOR_CONVERSIONS:
+            raise ValueError(f"color_space must be one of {tuple(COLOR_CONVERSIONS)}, got {color_space!r}")
+        if norm not in NORM_ORDERS:
+            raise ValueError(f"norm must be one of {tuple(NORM_ORDERS)}, got {norm!r}")
         if len(bins) != 3 or min(bins) < 1 or grid < 1:
             raise ValueError(f"need three bin counts >= 1 and grid >= 1, got {bins}, {grid}")
         self.mean, self.std = tuple(mean), tuple(std)
@@ -66,9 +77,7 @@ class ColorHistogram(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, _, h, w = x.shape
-        colours = denormalize_images(x.float(), self.mean, self.std)
-        if self.color_space == "hsv":
-            colours = rgb_to_hsv(colours)
+        colours = COLOR_CONVERSIONS[self.color_space](denormalize_images(x.float(), self.mean, self.std))
         joint = torch.zeros((b, h, w), dtype=torch.long, device=x.device)
         for channel, n in enumerate(self.bins):
             index = (colours[:, channel] * n).long().clamp_(0, n - 1)
@@ -79,8 +88,7 @@ class ColorHistogram(nn.Module):
         flat = (cell * self.n_bins + joint).view(b, -1)
         counts = torch.zeros((b, self.out_dim), dtype=torch.float32, device=x.device)
         counts.scatter_add_(1, flat, torch.ones_like(flat, dtype=torch.float32))
-        order = 1 if self.norm == "l1" else 2
-        return counts / torch.linalg.vector_norm(counts, ord=order, dim=1, keepdim=True)
+        return counts / torch.linalg.vector_norm(counts, ord=NORM_ORDERS[self.norm], dim=1, keepdim=True)
 
 
 class SmallConvNet(nn.Module):

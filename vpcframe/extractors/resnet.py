@@ -21,8 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
-from vpcframe.extractors.network import NetworkExtractor, NetworkSpec
-from vpcframe.extractors.torchvision_net import TorchvisionConfig, TorchvisionWeights
+from vpcframe.extractors.base import TorchExtractor
+from vpcframe.extractors.network import NetworkSpec, check_network_config
+from vpcframe.extractors.weights import TorchvisionWeights
+from vpcframe.plugins.contracts import ExtractorConfig
+from vpcframe.validation import check_bool
 
 if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay light to import
     from torch import nn
@@ -31,12 +34,23 @@ LAYER_GROUPS = ("conv1.", "bn1.", "layer1.", "layer2.", "layer3.", "layer4.")
 
 
 @dataclass
-class ResNetConfig(TorchvisionConfig):
-    """ResNet options: those of :class:`TorchvisionConfig` (``image_size`` default 224)."""
+class ResNetConfig(ExtractorConfig):
+    """ResNet options.
 
-    MIN_IMAGE_SIZE: ClassVar[int] = 32
+    Attributes:
+        weights, weights_path, image_size (default 224), init_seed: see
+            :func:`~vpcframe.extractors.network.check_network_config`.
+        download: with ``weights=imagenet``, allow downloading the torchvision file when it is
+            not in the torch hub cache (``false`` never touches the network).
+    """
 
     image_size: int = 224
+    init_seed: int = 0
+    download: bool = True
+
+    def __post_init__(self) -> None:
+        check_network_config(self, min_image_size=32)
+        check_bool("extractor.download", self.download)
 
 
 def resnet_spec(arch: str, pooled_dim: int, weights: str) -> NetworkSpec:
@@ -60,14 +74,14 @@ def resnet_spec(arch: str, pooled_dim: int, weights: str) -> NetworkSpec:
     )
 
 
-class ResNet18Extractor(NetworkExtractor):
+class ResNet18Extractor(TorchExtractor):
     """``resnet18``: 512-d descriptors and backbone features."""
 
     config_class: ClassVar[type[ResNetConfig]] = ResNetConfig
     network: ClassVar[NetworkSpec] = resnet_spec("resnet18", 512, "ResNet18_Weights.IMAGENET1K_V1")
 
 
-class ResNet50Extractor(NetworkExtractor):
+class ResNet50Extractor(TorchExtractor):
     """``resnet50``: 2048-d descriptors and backbone features (torchvision's V2 weights)."""
 
     config_class: ClassVar[type[ResNetConfig]] = ResNetConfig

@@ -21,6 +21,7 @@ import socket
 import urllib.error
 import urllib.parse
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -225,3 +226,33 @@ def torchvision_state_dict(weights: Any, *, download: bool) -> dict[str, torch.T
         f"the torchvision file named {name} into {str(cached.parent)!r} "
         "(the torch hub cache, $TORCH_HOME/hub/checkpoints)."
     ) from None
+
+
+@dataclass(frozen=True)
+class TorchvisionWeights:
+    """The ImageNet weights of a torchvision model (a
+    :class:`~vpcframe.extractors.network.ImageNetWeights`).
+
+    Attributes:
+        name: dotted name of the torchvision weights member, e.g. ``"AlexNet_Weights.IMAGENET1K_V1"``.
+    """
+
+    name: str
+
+    def member(self) -> Any:
+        """The torchvision ``WeightsEnum`` member."""
+        import torchvision.models as tvm
+
+        enum_name, member = self.name.split(".")
+        return getattr(getattr(tvm, enum_name), member)
+
+    def state(self, config: Any) -> dict[str, torch.Tensor]:
+        """The state dict, from the torch hub cache or downloaded if ``config.download``."""
+        return torchvision_state_dict(self.member(), download=config.download)
+
+    def identity(self) -> dict[str, Any]:
+        return {
+            "provider": "torchvision",
+            "weights": self.name,
+            "file": torchvision_file_name(self.member()),
+        }

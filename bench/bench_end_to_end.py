@@ -44,8 +44,8 @@ STAGE_LINE = re.compile(r"\[(\d)/7\] (.+?) \(t=(\d+)s\)")
 
 
 def make_world(work: Path, images: int) -> Path:
-    from vpcframe.data.synthetic.config import SyntheticConfig
-    from vpcframe.data.synthetic.generate import GenerationParams, ensure_world
+    from vpcframe_synthetic.config import SyntheticConfig
+    from vpcframe_synthetic.generate import GenerationParams, ensure_world
 
     cfg = SyntheticConfig(preset="default", train_images=images, test_images=images,
                           train_date=TRAIN_DATE, test_date=TEST_DATE)

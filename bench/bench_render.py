@@ -25,13 +25,13 @@ import tempfile
 import time
 
 import numpy as np
+from vpcframe_synthetic.camera import Camera
+from vpcframe_synthetic.presets import PRESETS
+from vpcframe_synthetic.render import Renderer
+from vpcframe_synthetic.weather import WEATHERS
+from vpcframe_synthetic.world import generate_world
 
 from vpcframe.data import nclt_layout
-from vpcframe.data.synthetic.camera import Camera
-from vpcframe.data.synthetic.presets import PRESETS
-from vpcframe.data.synthetic.render import Renderer
-from vpcframe.data.synthetic.weather import WEATHERS
-from vpcframe.data.synthetic.world import generate_world
 
 
 def _poses(world, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

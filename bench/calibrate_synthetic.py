@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
+from vpcframe_synthetic.config import SyntheticConfig
+from vpcframe_synthetic.plugin import SyntheticDataset
 
-from vpcframe.data.synthetic.config import SyntheticConfig
-from vpcframe.data.synthetic.plugin import SyntheticDataset
 from vpcframe.features.cache import compute_descriptors
 from vpcframe.groundtruth import match_to_training
 from vpcframe.plugins.registry import get_registry

@@ -17,6 +17,12 @@ Intervals, headings     :func:`cue_values`, :func:`equal_intervals` (``vpcframe/
                         :func:`heading_bins`, :func:`n_heading_bins` (``vpcframe/strategies/headings.py``),
                         :func:`heading_difference_deg`, :func:`wrap_angle` (``vpcframe/geometry.py``)
 Test kit                :mod:`vpcframe.testing` (``check_strategy``, ``make_poses``, ...)
+Dataset building        :func:`cached_folder`, :func:`is_cached_folder`, :data:`CACHED_FOLDER_MANIFEST`
+                        (``vpcframe/cached_folder.py``), :func:`content_key` (``vpcframe/storage.py``),
+                        :func:`load_nclt_session` (``vpcframe/data/nclt.py``),
+                        :func:`write_nclt_groundtruth`, :func:`write_nclt_image`
+                        (``vpcframe/data/nclt_layout.py``), :func:`match_to_training`
+                        (``vpcframe/groundtruth.py``: the ground-truth rule, docs/METHOD.md)
 ======================  ==========================================================================
 
 Versioning: :data:`PLUGIN_API_VERSION` is an integer raised only when something above changes in
@@ -69,3 +75,18 @@ __all__ = [
     "group_labels", "relabel_first_appearance", "cue_values", "equal_intervals",
     "heading_bins", "n_heading_bins", "heading_difference_deg", "wrap_angle",
 ]
+
+# --- Dataset building (issue #20: what the synthetic world, plugins/vpcframe-synthetic, needs) ---
+from vpcframe.cached_folder import MANIFEST_NAME as CACHED_FOLDER_MANIFEST  # noqa: E402
+from vpcframe.cached_folder import cached_folder, is_cached_folder  # noqa: E402
+from vpcframe.data.nclt import load_nclt_session  # noqa: E402
+from vpcframe.data.nclt_layout import write_camera_image as write_nclt_image  # noqa: E402
+from vpcframe.data.nclt_layout import write_groundtruth as write_nclt_groundtruth  # noqa: E402
+from vpcframe.groundtruth import match_to_training  # noqa: E402
+from vpcframe.storage import content_key  # noqa: E402
+
+__all__ += [
+    "CACHED_FOLDER_MANIFEST", "cached_folder", "is_cached_folder", "content_key",
+    "load_nclt_session", "write_nclt_groundtruth", "write_nclt_image", "match_to_training",
+]
+# --- end of the dataset-building block ---

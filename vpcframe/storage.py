@@ -1,8 +1,9 @@
 """Content-addressed cache entries: computed once, never trusted half-written.
 
 The feature cache (:mod:`vpcframe.features.cache`), the image cache
-(:mod:`vpcframe.data.image_cache`) and the synthetic world's generator
-(:mod:`vpcframe.data.synthetic.generate`) all store their results through this module:
+(:mod:`vpcframe.data.image_cache`) and the folders of dataset plugins
+(:mod:`vpcframe.cached_folder`, e.g. the synthetic world of ``vpcframe_synthetic.generate``) all
+store their results through this module:
 
 1. **Key.** :func:`content_key` is the SHA-256 of the *canonical JSON* of the inputs
    (:func:`canonical_json`: sorted keys, no spaces, floats by their shortest round-trip ``repr``,

@@ -53,7 +53,7 @@ def poses(n: int = 40) -> Poses:
 #: "+" add, "++" force-add)
 TYPOS = [
     ("strategy.n_heading=3", "heading_bands", "heading-bands==0.4.2", "n_headings", ("", "+", "++")),
-    ("dataset.presett=tiny", "synthetic", "vpcframe==", "preset", ("", "+")),
+    ("dataset.presett=tiny", "synthetic", "vpcframe-synthetic==", "preset", ("", "+")),
     ("extractor.image_sise=64", "efficientnet_lite0", "vpcframe==", "image_size", ("", "+")),
     ("metrics.sr.top_k=[3]", "sr", "vpcframe==", "topk", ("", "+")),
 ]

@@ -43,6 +43,24 @@ def test_builtins_come_from_vpcframe_distribution_entry_points():
             assert info.ok, info.error
 
 
+def test_the_repository_plugin_distributions_register_from_their_own_distribution():
+    """plugins/*/ (installed by make setup) register like third parties: the default dataset
+    ``synthetic`` comes from ``vpcframe-synthetic``, not from vpcframe."""
+    registry = get_registry(refresh=True)
+    group_kind = {spec.entry_point_group: kind for kind, spec in KINDS.items()}
+    seen = {}
+    for pyproject in sorted((REPO / "plugins").glob("*/pyproject.toml")):
+        with open(pyproject, "rb") as f:
+            project = tomllib.load(f)["project"]
+        for group, names in project["entry-points"].items():
+            for name in names:
+                info = registry.info(group_kind[group], name)
+                assert (info.dist_name, info.ok) == (project["name"], True), (name, info.error)
+                seen[name] = project["name"]
+    assert seen["synthetic"] == "vpcframe-synthetic"
+    assert "synthetic" not in declared_entry_points()["vpcframe.datasets"]
+
+
 def test_unknown_name_lists_available_names():
     registry = get_registry(refresh=True)
     with pytest.raises(UnknownPluginError) as exc:

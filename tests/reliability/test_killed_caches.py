@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from reliability_helpers import TINY, start
+from vpcframe_synthetic.generate import COMPLETE_MARKER, is_complete
 
 from vpcframe.data import image_cache
 from vpcframe.data.image_io import ImageTransform
-from vpcframe.data.synthetic.generate import COMPLETE_MARKER, is_complete
 
 pytestmark = pytest.mark.slow
 
@@ -38,11 +38,11 @@ def _worker(code: str) -> subprocess.Popen:
 
 
 def test_world_generation_killed_leaves_nothing_trusted(tmp_path):
-    from vpcframe.data.synthetic.plugin import SyntheticConfig, SyntheticDataset
+    from vpcframe_synthetic.plugin import SyntheticConfig, SyntheticDataset
 
     cache = tmp_path / "cache"
     job = start(TINY, tmp_path / "outputs", cache)
-    job.wait_for(r"generating synthetic world")
+    job.wait_for(r"building synthetic world")
     time.sleep(1.0)
     job.proc.kill()
     job.finish(60)

@@ -6,10 +6,9 @@ import dataclasses
 from functools import lru_cache
 
 import numpy as np
-
-from vpcframe.data.synthetic.presets import PRESETS
-from vpcframe.data.synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
-from vpcframe.data.synthetic.world import World, generate_world
+from vpcframe_synthetic.presets import PRESETS
+from vpcframe_synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
+from vpcframe_synthetic.world import World, generate_world
 
 
 @lru_cache(maxsize=4)

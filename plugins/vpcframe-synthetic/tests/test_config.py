@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import pytest
-
-from vpcframe.data.synthetic.config import SyntheticConfig
+from vpcframe_synthetic.config import SyntheticConfig
 
 
 def test_defaults_are_valid():

@@ -12,14 +12,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tifffile
+from vpcframe_synthetic import generate as G
+from vpcframe_synthetic.config import SyntheticConfig
+from vpcframe_synthetic.render import Renderer
+from vpcframe_synthetic.sessions import plan_sessions
+from vpcframe_synthetic.weather import WEATHERS
+from vpcframe_synthetic.world import generate_world
 
-from vpcframe.data import nclt_layout
-from vpcframe.data.synthetic import generate as G
-from vpcframe.data.synthetic.config import SyntheticConfig
-from vpcframe.data.synthetic.render import Renderer
-from vpcframe.data.synthetic.sessions import plan_sessions
-from vpcframe.data.synthetic.weather import WEATHERS
-from vpcframe.data.synthetic.world import generate_world
+
+def _camera_dir(root: Path, date: str) -> Path:
+    """Where NCLT keeps a session's images of the camera the world writes."""
+    return root / "images" / date / "lb3" / f"Cam{G.CAMERA}"
 
 
 def _blocky_error(a: np.ndarray, b: np.ndarray) -> float:
@@ -54,12 +57,12 @@ def test_tree_is_in_the_nclt_layout(small_world):
     summary = json.loads((root / "world.json").read_text())
     assert summary["key"] == params.key()
     for spec in params.sessions:
-        gt_file = nclt_layout.groundtruth_path(root, spec.date)
+        gt_file = root / "ground_truth" / f"groundtruth_{spec.date}.csv"
         rows = np.genfromtxt(gt_file, delimiter=",")
         assert rows.ndim == 2 and rows.shape[1] == 7
         assert np.isnan(rows[:3, 1:]).all() and np.isfinite(rows[-10:]).all()
         assert not gt_file.read_text().startswith(("utime", "#"))  # no header
-        files = sorted(nclt_layout.camera_dir(root, spec.date, G.CAMERA).iterdir())
+        files = sorted(_camera_dir(root, spec.date).iterdir())
         assert len(files) == spec.n_images
         utime = np.array([int(f.stem) for f in files])
         assert all(f.suffix == ".tiff" for f in files)
@@ -84,7 +87,7 @@ def test_stored_images_rotate_back_to_the_renderers_output(small_world):
         for k in (0, len(plan.image_utime) // 2):
             x, y = plan.image_xy[k]
             want = r.render(x, y, plan.image_yaw[k], seed=[params.world_seed, index, k])
-            path = nclt_layout.camera_dir(root, plan.spec.date, G.CAMERA) / \
+            path = _camera_dir(root, plan.spec.date) / \
                 f"{plan.image_utime[k]}.tiff"
             stored = tifffile.imread(path)
             upright = np.rot90(stored, k=-1)  # the loader's 90° clockwise turn
@@ -129,7 +132,7 @@ def test_a_half_written_world_is_never_reused(tmp_path):
     stale = tmp_path / params.folder_name()
     stale.mkdir()
     (stale / "leftover.txt").write_text("interrupted")
-    killed = tmp_path / f".tmp-{params.folder_name()}-deadbeef"  # a killed generator's
+    killed = tmp_path / f".{params.folder_name()}.999.deadbeef.tmp"  # a killed generator's
     killed.mkdir()
     root = G.ensure_world(params, tmp_path, progress=False)
     assert root == stale and G.is_complete(root)
@@ -176,7 +179,9 @@ def test_a_cut_file_makes_the_world_generated_again_identically(tmp_path):
     params = _small(train_images=10, test_images=10)
     root = G.ensure_world(params, tmp_path, progress=False)
     manifest = json.loads((root / G.COMPLETE_MARKER).read_text())
-    assert manifest["kind"] == G.MANIFEST_KIND and manifest["key"] == params.key()
+    assert manifest["kind"] == G.MANIFEST_KIND and manifest["key"].startswith(params.key())
+    assert manifest["version"] == G.GENERATOR_VERSION and manifest["sessions"] == [
+        s.date for s in params.sessions]
     assert manifest["inputs"] == json.loads(json.dumps(params.key_inputs()))
     victim = sorted(root.rglob("*.tiff"))[3]
     good = victim.read_bytes()

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+from importlib import metadata
+
 import numpy as np
 import pytest
+from vpcframe_synthetic import generate as G
+from vpcframe_synthetic.config import SyntheticConfig
+from vpcframe_synthetic.plugin import SyntheticDataset
 
-from vpcframe.data.synthetic import generate as G
-from vpcframe.data.synthetic.config import SyntheticConfig
-from vpcframe.data.synthetic.plugin import SyntheticDataset
-from vpcframe.geometry import heading_difference_deg
-from vpcframe.plugins.registry import get_registry
-from vpcframe.types import SessionPair
+from vpcframe.api import SessionPair, heading_difference_deg
+from vpcframe.testing import check_dataset
 
 
 @pytest.fixture(scope="module")
@@ -18,11 +19,15 @@ def tiny_pair(shared_cache) -> SessionPair:
     return SyntheticDataset(SyntheticConfig(name="synthetic", preset="tiny")).load(64, shared_cache)
 
 
-def test_registered_under_its_entry_point():
-    registry = get_registry()
-    assert registry.load("dataset", "synthetic") is SyntheticDataset
-    ds = registry.create("dataset", {"name": "synthetic", "preset": "tiny", "world_seed": 2})
-    assert isinstance(ds, SyntheticDataset) and ds.config.world_seed == 2
+def test_registered_by_its_own_distribution_under_its_entry_point():
+    (entry,) = [ep for ep in metadata.entry_points(group="vpcframe.datasets") if ep.name == "synthetic"]
+    assert entry.dist.name == "vpcframe-synthetic"
+    assert entry.load() is SyntheticDataset
+
+
+def test_keeps_the_dataset_contract(shared_cache):
+    check_dataset(SyntheticDataset, shared_cache, name="synthetic", image_size=32, preset="tiny",
+                  train_images=40, test_images=30)
 
 
 def test_tiny_loads_two_sessions_of_the_requested_size(tiny_pair):
@@ -57,7 +62,7 @@ def test_second_load_reuses_the_generated_world(tiny_pair, shared_cache, monkeyp
 
 def test_poses_match_what_was_rendered(tiny_pair):
     """The loader's interpolated poses agree with the generator's exact ones."""
-    from tests.data.synthetic_helpers import plans
+    from synthetic_helpers import plans
 
     train, test = plans("tiny", 0)
     for plan, session in ((train, tiny_pair.train), (test, tiny_pair.test)):

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from tests.data.synthetic_helpers import only_buildings, world
-from vpcframe.data.synthetic.camera import Camera
-from vpcframe.data.synthetic.render import Renderer
-from vpcframe.data.synthetic.weather import WEATHERS
+from synthetic_helpers import only_buildings, world
+from vpcframe_synthetic.camera import Camera
+from vpcframe_synthetic.render import Renderer
+from vpcframe_synthetic.weather import WEATHERS
 
 
 def _poses(w, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -126,3 +125,50 @@ def test_a_wall_nearer_than_another_hides_it():
         rows = np.nonzero(np.abs(lin[:, col] - empty[:, col]).sum(axis=1) > 0.02)[0]
         extents.append(len(rows))
     assert extents[0] > extents[1] > 0
+
+
+def _facing_entrance_sign(w, b: int, distance: float = 6.0) -> tuple[float, float, float]:
+    """A pose ``distance`` m in front of building ``b``'s entrance sign, looking at it."""
+    poly = w.buildings.polygons[b]
+    k = int(w.buildings.entrance_wall[b])
+    p0, p1 = poly[k], poly[(k + 1) % len(poly)]
+    along = (p1 - p0) / np.linalg.norm(p1 - p0)
+    outward = np.array([along[1], -along[0]])
+    wall_start = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.roll(poly, -1, 0) - poly, axis=1))])[k]
+    centre = p0 + along * (0.5 * (w.facades.decal_u0[b, 0] + w.facades.decal_u1[b, 0]) - wall_start)
+    x, y = centre + outward * distance
+    return float(x), float(y), float(np.arctan2(-outward[1], -outward[0]))
+
+
+def test_sign_letters_are_pillows_glyphs_reading_left_to_right():
+    """The ink the text adds to a sign seen head-on, column by column, follows the sign's name
+    in Pillow's default font from left to right (not mirrored)."""
+    import dataclasses
+
+    from PIL import Image, ImageDraw, ImageFont
+    from vpcframe_synthetic import font
+
+    letter = np.zeros((20, 12), bool)
+    image = Image.new("1", letter.shape[::-1], 0)
+    ImageDraw.Draw(image).text((0, 0), "E", fill=1, font=ImageFont.load_default_imagefont())
+    drawn = np.array(image, bool)
+    glyph = font.GLYPHS[font.CHARSET.index("E")]
+    assert glyph.sum() == drawn.sum() > 0  # the table is Pillow's glyph, cropped
+
+    w = only_buildings(world(), [0])
+    camera = Camera(width=320, height=240)
+    pose = _facing_entrance_sign(w, 0)
+    plain = dataclasses.replace(w, facades=dataclasses.replace(
+        w.facades, decal_nchars=np.zeros_like(w.facades.decal_nchars)))
+    with_text = Renderer(w, WEATHERS["cloudy_bare"], camera).render(*pose, seed=0).astype(int)
+    without = Renderer(plain, WEATHERS["cloudy_bare"], camera).render(*pose, seed=0).astype(int)
+    ink = np.abs(with_text - without).sum(axis=2) > 60
+    cols = np.flatnonzero(ink.any(axis=0))
+    assert len(cols) > 40, "no legible text on the sign"
+    seen = ink[:, cols[0]:cols[-1] + 1].sum(axis=0).astype(float)
+    name = w.facades.names[0]
+    expected = np.concatenate([np.append(font.GLYPHS[i].sum(axis=0), 0) for i in font.encode(name)])
+    expected = np.interp(np.linspace(0, len(expected) - 1, len(seen)), np.arange(len(expected)), expected)
+    forward = np.corrcoef(seen, expected)[0, 1]
+    mirrored = np.corrcoef(seen, expected[::-1])[0, 1]
+    assert forward > 0.5 and forward > mirrored + 0.2, (name, forward, mirrored)

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from synthetic_helpers import plans
 
-from tests.data.synthetic_helpers import plans
-from vpcframe.geometry import heading_difference_deg
-from vpcframe.groundtruth import match_to_training
-from vpcframe.types import Poses
+from vpcframe.api import Poses, heading_difference_deg, match_to_training
 
 
 def _poses(plan) -> Poses:

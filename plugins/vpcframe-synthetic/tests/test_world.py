@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from tests.data.synthetic_helpers import world
-from vpcframe.data.synthetic import ground as M
-from vpcframe.data.synthetic.network import resample_polyline
-from vpcframe.data.synthetic.presets import PRESETS
-from vpcframe.data.synthetic.world import generate_world
+from synthetic_helpers import world
+from vpcframe_synthetic import ground as M
+from vpcframe_synthetic.network import resample_polyline
+from vpcframe_synthetic.presets import PRESETS
+from vpcframe_synthetic.world import generate_world
 
 
 def test_same_seed_same_world_other_seed_other_world():

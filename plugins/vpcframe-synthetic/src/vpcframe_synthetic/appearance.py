@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from vpcframe.data.synthetic.ground import (
+from vpcframe_synthetic.ground import (
     ASPHALT,
     FOOTPATH,
     GRASS,
@@ -21,11 +21,11 @@ from vpcframe.data.synthetic.ground import (
     WHITE_LINE,
     YELLOW_LINE,
 )
-from vpcframe.data.synthetic.raster import fill_disc, fill_polygon
-from vpcframe.data.synthetic.scene import BARK, CONIFER, CROWN, LAMP, POLE, Scene
-from vpcframe.data.synthetic.texture import value_noise
-from vpcframe.data.synthetic.weather import Weather
-from vpcframe.data.synthetic.world import World
+from vpcframe_synthetic.raster import fill_disc, fill_polygon
+from vpcframe_synthetic.scene import BARK, CONIFER, CROWN, LAMP, POLE, Scene
+from vpcframe_synthetic.texture import value_noise
+from vpcframe_synthetic.weather import Weather
+from vpcframe_synthetic.world import World
 
 #: Levels of the ground mip pyramid (level k has cells ``GROUND_RES_M * 2**k``).
 N_GROUND_LEVELS = 5

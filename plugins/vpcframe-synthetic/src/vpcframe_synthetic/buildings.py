@@ -1,14 +1,14 @@
 """Building footprints: rectangles and L-shapes inside the campus's building blocks, set back
 from the paths, and a broken row of town buildings outside the ring road; storeys and heights.
-Polygons are counter-clockwise (see :mod:`vpcframe.data.synthetic.objects`)."""
+Polygons are counter-clockwise (see :mod:`vpcframe_synthetic.objects`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from vpcframe.data.synthetic import network as net
-from vpcframe.data.synthetic.objects import Buildings
-from vpcframe.data.synthetic.raster import DistanceField
+from vpcframe_synthetic import network as net
+from vpcframe_synthetic.objects import Buildings
+from vpcframe_synthetic.raster import DistanceField
 
 
 def _signed_area(poly: np.ndarray) -> float:

@@ -6,10 +6,9 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Optional
 
-from vpcframe.data.synthetic.presets import PRESETS, WorldPreset
-from vpcframe.data.synthetic.weather import WEATHERS
-from vpcframe.plugins.contracts import DatasetConfig
-from vpcframe.validation import check_choice, check_int, check_optional_int, check_real
+from vpcframe.api import DatasetConfig, check_choice, check_int, check_optional_int, check_real
+from vpcframe_synthetic.presets import PRESETS, WorldPreset
+from vpcframe_synthetic.weather import WEATHERS
 
 #: Bounds of the rendered image side (pixels).
 MIN_RENDER_PX, MAX_RENDER_PX = 16, 2048

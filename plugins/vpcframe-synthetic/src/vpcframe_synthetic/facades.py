@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vpcframe.data.synthetic import font
-from vpcframe.data.synthetic.texture import pulse, window_step
+from vpcframe_synthetic import font
+from vpcframe_synthetic.texture import pulse, window_step
 
 #: Wall colours (RGB in [0, 1]): bricks, stones, concretes, paints, panels.
 WALL_PALETTE = np.array([
@@ -271,16 +271,17 @@ def shade_facades(
         n_chars = f.decal_nchars[b, k]
         has_text = n_chars > 0
         w = du1 - du0
-        ru = (u[idx] - du0) / w
+        ru = (du1 - u[idx]) / w  # u runs right to left as seen from outside: text reads left to right
         rv = (dv1 - v[idx]) / (dv1 - dv0)
         tu = (ru - 0.06) / 0.88 * np.maximum(n_chars, 1)
         tv = (rv - 0.16) / 0.68
         char = np.clip(np.floor(tu).astype(np.int64), 0, MAX_CHARS - 1)
-        gx = np.floor((tu - np.floor(tu)) * 6.0).astype(np.int64)
-        gy = np.floor(tv * font.GLYPH_ROWS).astype(np.int64)
-        ok = has_text & (tu >= 0) & (char < n_chars) & (gx < 5) & (gy >= 0) & (gy < 7)
+        rows, cols = font.GLYPH_ROWS, font.GLYPH_COLS
+        gx = np.floor((tu - np.floor(tu)) * (cols + 1)).astype(np.int64)  # + 1: letter spacing
+        gy = np.floor(tv * rows).astype(np.int64)
+        ok = has_text & (tu >= 0) & (char < n_chars) & (gx < cols) & (gy >= 0) & (gy < rows)
         glyph = f.decal_glyphs[b, k, char]
-        ink = ok & font.GLYPHS[glyph, np.clip(gy, 0, 6), np.clip(gx, 0, 4)]
+        ink = ok & font.GLYPHS[glyph, np.clip(gy, 0, rows - 1), np.clip(gx, 0, cols - 1)]
         # Letters narrower than ~4 pixels blur into a tint of the panel.
         char_w = w * 0.88 / np.maximum(n_chars, 1)
         sharp = np.clip((char_w / fu[idx] - 3.0) / 3.0, 0.0, 1.0)

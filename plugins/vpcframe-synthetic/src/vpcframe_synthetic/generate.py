@@ -9,20 +9,18 @@
         world.json                                 what was generated (sizes, overlap)
         COMPLETE.json                              the manifest, written last: the folder is whole
 
-``key`` hashes every generation parameter (:meth:`GenerationParams.key`). The folder is an entry
-of the one cache primitive, :mod:`vpcframe.storage`: built under a temporary name (removed if a
-killed generator left it) under a file lock, so that parallel jobs generate it once; its
-manifest lists every file with its size and is written last; the folder is ``fsync``-ed and
-renamed into place, and a world whose manifest is missing or disagrees with its files is
-generated again, never reused.
+``key`` hashes every generation parameter (:meth:`GenerationParams.key`). The folder is a
+:func:`vpcframe.api.cached_folder` (the core's one cache primitive): built under a temporary name
+(removed if a killed generator left it) under a file lock, so that parallel jobs generate it
+once; its manifest lists every file with its size and is written last; the folder is
+``fsync``-ed and renamed into place, and a world whose manifest is missing or disagrees with its
+files is generated again, never reused.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import logging
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,24 +28,30 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from vpcframe import storage
-from vpcframe.data import nclt_layout
-from vpcframe.data.synthetic.camera import Camera
-from vpcframe.data.synthetic.config import SyntheticConfig
-from vpcframe.data.synthetic.presets import WorldPreset
-from vpcframe.data.synthetic.preview import sample_places, write_map_picture
-from vpcframe.data.synthetic.render import Renderer
-from vpcframe.data.synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
-from vpcframe.data.synthetic.weather import WEATHERS
-from vpcframe.data.synthetic.world import World, generate_world
+from vpcframe.api import (
+    CACHED_FOLDER_MANIFEST,
+    cached_folder,
+    content_key,
+    is_cached_folder,
+    write_nclt_groundtruth,
+    write_nclt_image,
+)
+from vpcframe_synthetic.camera import Camera
+from vpcframe_synthetic.config import SyntheticConfig
+from vpcframe_synthetic.presets import WorldPreset
+from vpcframe_synthetic.preview import sample_places, write_map_picture
+from vpcframe_synthetic.render import Renderer
+from vpcframe_synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
+from vpcframe_synthetic.weather import WEATHERS
+from vpcframe_synthetic.world import World, generate_world
 
-log = logging.getLogger(__name__)
-
-#: Bumped whenever the same parameters would generate different files.
-GENERATOR_VERSION = 2
+#: Bumped whenever the same parameters would generate different files (3: the sign letters
+#: are drawn with Pillow's default font instead of a 5×7 bitmap font, and read left to right:
+#: version 2 mirrored them).
+GENERATOR_VERSION = 3
 #: The camera folder written (NCLT's forward camera, the loader's default).
 CAMERA = 5
-COMPLETE_MARKER = "COMPLETE.json"
+COMPLETE_MARKER = CACHED_FOLDER_MANIFEST
 MANIFEST_KIND = "synthetic-world"
 MAP_PICTURE = "campus.png"
 
@@ -96,8 +100,8 @@ class GenerationParams:
 
     def key(self) -> str:
         """16 hex digits identifying these parameters (and the generator version): the start of
-        the :func:`~vpcframe.storage.content_key` of :meth:`key_inputs`."""
-        return storage.content_key(self.key_inputs(), "synthetic world parameters")[:16]
+        the :func:`vpcframe.api.content_key` of :meth:`key_inputs`."""
+        return content_key(self.key_inputs(), "synthetic world parameters")[:16]
 
     def folder_name(self) -> str:
         return f"{self.preset.name}-{self.key()}"
@@ -107,15 +111,15 @@ def _render_session(world: World, plan: SessionPlan, index: int, params: Generat
                     out_dir: Path, progress: bool) -> None:
     spec = plan.spec
     renderer = Renderer(world, WEATHERS[spec.weather], params.camera)
-    nclt_layout.write_groundtruth(out_dir, spec.date, plan.gt_rows)
+    write_nclt_groundtruth(out_dir, spec.date, plan.gt_rows)
     bar = tqdm(range(len(plan.image_utime)), desc=f"render {spec.date} ({spec.weather})",
                unit="img", disable=not progress, leave=False)
     for k in bar:
         x, y = plan.image_xy[k]
         img = renderer.render(float(x), float(y), float(plan.image_yaw[k]),
                               seed=[params.world_seed, index, k])
-        nclt_layout.write_camera_image(out_dir, spec.date, CAMERA, int(plan.image_utime[k]), img,
-                                       quality=params.jpeg_quality)
+        write_nclt_image(out_dir, spec.date, CAMERA, int(plan.image_utime[k]), img,
+                         quality=params.jpeg_quality)
 
 
 def _summary(world: World, plans: list[SessionPlan], params: GenerationParams) -> dict:
@@ -167,11 +171,7 @@ def is_complete(folder: Path) -> bool:
     """Whether ``folder`` holds a fully generated world: its manifest (:data:`COMPLETE_MARKER`)
     is readable and of this generator version, and every file it lists is present with its
     recorded size."""
-    try:
-        return storage.check_manifest(Path(folder) / COMPLETE_MARKER, kind=MANIFEST_KIND,
-                                      version=GENERATOR_VERSION) is not None
-    except storage.BrokenEntry:
-        return False
+    return is_cached_folder(folder, kind=MANIFEST_KIND, version=GENERATOR_VERSION)
 
 
 def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = True) -> Path:
@@ -179,38 +179,12 @@ def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = Tr
 
     Safe against parallel callers (a file lock next to the folder: one generates, the others
     wait and reuse it) and interruptions (built under a temporary name, the manifest written
-    last, then renamed into place; see :mod:`vpcframe.storage`).
+    last, then renamed into place; see :func:`vpcframe.api.cached_folder`).
     """
-    cache_root = Path(cache_root)
-    name = params.folder_name()
-    final = cache_root / name
+    def build(tmp: Path) -> dict:
+        summary = write_world(params, tmp, progress=progress)
+        return {"sessions": [s["date"] for s in summary["sessions"]]}
 
-    def load() -> Path | None:
-        meta = storage.check_manifest(final / COMPLETE_MARKER, kind=MANIFEST_KIND,
-                                      version=GENERATOR_VERSION, key=params.key(),
-                                      inputs=params.key_inputs(), data=[final])
-        return None if meta is None else final
-
-    def broken(problem: str) -> None:  # a file missing or cut: never reuse it
-        log.warning("synthetic world %s is incomplete or damaged (%s); generating it again",
-                    final, problem)
-
-    def create() -> Path:
-        for stale in cache_root.glob(f".tmp-{name}-*"):  # left by generators before storage.py
-            shutil.rmtree(stale, ignore_errors=True)
-        tmp = storage.temporary_path(final)
-        try:
-            log.info("generating synthetic world %s", final)
-            summary = write_world(params, tmp, progress=progress)
-            files = [p for p in sorted(tmp.rglob("*")) if p.is_file()]
-            storage.write_manifest(
-                tmp / COMPLETE_MARKER, kind=MANIFEST_KIND, version=GENERATOR_VERSION,
-                key=params.key(), inputs=params.key_inputs(), files=files, checksums=False,
-                sessions=[s["date"] for s in summary["sessions"]])
-            storage.publish(tmp, final)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
-        return final
-
-    return storage.get_or_create(cache_root / f"{name}.lock", load, create, on_broken=broken)
+    return cached_folder(Path(cache_root) / params.folder_name(), build, kind=MANIFEST_KIND,
+                         version=GENERATOR_VERSION, inputs=params.key_inputs(),
+                         what="synthetic world")

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from vpcframe.data.synthetic import network as net
-from vpcframe.data.synthetic.objects import Buildings, Trees
-from vpcframe.data.synthetic.raster import Grid, draw_polyline, fill_disc, fill_polygon
-from vpcframe.data.synthetic.texture import value_noise
+from vpcframe_synthetic import network as net
+from vpcframe_synthetic.objects import Buildings, Trees
+from vpcframe_synthetic.raster import Grid, draw_polyline, fill_disc, fill_polygon
+from vpcframe_synthetic.texture import value_noise
 
-#: Ground materials (values of :attr:`vpcframe.data.synthetic.world.World.ground`).
+#: Ground materials (values of :attr:`vpcframe_synthetic.world.World.ground`).
 GRASS, FOOTPATH, ASPHALT, PAVING, WHITE_LINE, YELLOW_LINE, MULCH = range(7)
 #: Metres per cell of the ground map.
 GROUND_RES_M = 0.25

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vpcframe.data.synthetic.presets import WorldPreset
+from vpcframe_synthetic.presets import WorldPreset
 
 #: Edge kinds.
 FOOTPATH, ROAD, SPUR = 0, 1, 2

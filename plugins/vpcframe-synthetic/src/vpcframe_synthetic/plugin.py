@@ -6,11 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from vpcframe.data.nclt import load_nclt_session
-from vpcframe.data.synthetic.config import SyntheticConfig
-from vpcframe.plugins.contracts import Dataset
-from vpcframe.types import SessionPair
-from vpcframe.validation import check_int
+from vpcframe.api import PLUGIN_API_VERSION, Dataset, SessionPair, check_int, load_nclt_session
+from vpcframe_synthetic.config import SyntheticConfig
 
 #: Sub-folder of the pipeline's cache directory that holds the generated worlds.
 CACHE_SUBDIR = "synthetic"
@@ -21,17 +18,18 @@ class SyntheticDataset(Dataset):
 
     :meth:`load` generates the world of the config (cached under
     ``<cache_dir>/synthetic/<preset>-<key>/``; a second call, or a parallel job, reuses it),
-    then loads both sessions with :func:`vpcframe.data.nclt.load_nclt_session` (camera 5),
+    then loads both sessions with :func:`vpcframe.api.load_nclt_session` (camera 5),
     which resizes the images to ``image_size`` and caches them too.
     """
 
     config_class = SyntheticConfig
+    plugin_api_version = PLUGIN_API_VERSION
 
     def __init__(self, config: SyntheticConfig) -> None:
         super().__init__(config)
         # The generator (scipy, matplotlib) is imported when a dataset is built, not when the
         # plugin is listed or its config composed.
-        from vpcframe.data.synthetic.generate import GenerationParams
+        from vpcframe_synthetic.generate import GenerationParams
 
         self.params = GenerationParams.from_config(config)
 
@@ -43,7 +41,7 @@ class SyntheticDataset(Dataset):
         """Both sessions at ``image_size²`` (generating the world first if needed)."""
         check_int("image_size", image_size, 1)
         cache_dir = Path(cache_dir)
-        from vpcframe.data.synthetic.generate import CAMERA, ensure_world
+        from vpcframe_synthetic.generate import CAMERA, ensure_world
 
         root = ensure_world(self.params, cache_dir / CACHE_SUBDIR, progress=progress)
         c = self.config

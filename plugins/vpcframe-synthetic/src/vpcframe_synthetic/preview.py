@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vpcframe.data.synthetic.sessions import SessionPlan
-from vpcframe.data.synthetic.world import World
-from vpcframe.geometry import heading_difference_deg
+from vpcframe.api import heading_difference_deg
+from vpcframe_synthetic.sessions import SessionPlan
+from vpcframe_synthetic.world import World
 
 _ROUTE_COLOURS = ("#1f5fd0", "#e8730c", "#2a9d3a", "#9b2fae")
 N_SAMPLES = 6

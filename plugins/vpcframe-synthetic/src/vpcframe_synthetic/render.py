@@ -7,7 +7,7 @@ objects (circles: trunks, poles, crowns); the nearest few hits of each kind per 
 (``row slope = (z - camera height) / depth``). Each pixel shows the nearest layer that covers
 it (bare crowns have holes), else the ground (floor casting into the ground colour map) below
 the horizon or the sky above it. Walls are textured procedurally by the hit's position along
-the wall and its height (:mod:`vpcframe.data.synthetic.facades`); then distance fog, the
+the wall and its height (:mod:`vpcframe_synthetic.facades`); then distance fog, the
 weather's colour grading, vignetting and seeded sensor noise.
 
 Poses follow :mod:`vpcframe.types`: ``x`` north, ``y`` east (metres), ``yaw`` radians with the
@@ -21,13 +21,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from vpcframe.data.synthetic.appearance import Appearance, make_appearance
-from vpcframe.data.synthetic.camera import Camera
-from vpcframe.data.synthetic.facades import shade_facades
-from vpcframe.data.synthetic.ground import GROUND_RES_M
-from vpcframe.data.synthetic.scene import CONE, CROWN, CYLINDER, ELLIPSOID, Scene, compile_scene
-from vpcframe.data.synthetic.weather import Weather
-from vpcframe.data.synthetic.world import World
+from vpcframe_synthetic.appearance import Appearance, make_appearance
+from vpcframe_synthetic.camera import Camera
+from vpcframe_synthetic.facades import shade_facades
+from vpcframe_synthetic.ground import GROUND_RES_M
+from vpcframe_synthetic.scene import CONE, CROWN, CYLINDER, ELLIPSOID, Scene, compile_scene
+from vpcframe_synthetic.weather import Weather
+from vpcframe_synthetic.world import World
 
 #: Nearest wall hits and round-object hits kept per column.
 WALL_LAYERS, ROUND_LAYERS = 3, 3

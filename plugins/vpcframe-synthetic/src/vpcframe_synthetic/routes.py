@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vpcframe.data.synthetic.network import PathNetwork, resample_polyline
+from vpcframe_synthetic.network import PathNetwork, resample_polyline
 
 
 @dataclass(frozen=True)

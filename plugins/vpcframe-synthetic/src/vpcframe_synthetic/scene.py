@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vpcframe.data.synthetic.objects import Walls
-from vpcframe.data.synthetic.world import World
+from vpcframe_synthetic.objects import Walls
+from vpcframe_synthetic.world import World
 
 #: Shapes of round objects.
 CYLINDER, ELLIPSOID, CONE = 0, 1, 2

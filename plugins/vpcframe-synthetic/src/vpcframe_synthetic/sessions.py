@@ -1,7 +1,7 @@
 """Sessions of the synthetic campus: one drive each, with its route, timing and clocks.
 
 A session is planned (routes, trajectory, timestamps, ground-truth rows) without rendering;
-:mod:`vpcframe.data.synthetic.generate` then renders and writes it.
+:mod:`vpcframe_synthetic.generate` then renders and writes it.
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ from datetime import datetime, timedelta, timezone
 
 import numpy as np
 
-from vpcframe.data.synthetic import routes
-from vpcframe.data.synthetic.coverage import Overlap, pose_overlap
-from vpcframe.data.synthetic.trajectory import DriveStyle, Trajectory, make_trajectory
-from vpcframe.data.synthetic.weather import WEATHERS
-from vpcframe.data.synthetic.world import World
+from vpcframe_synthetic import routes
+from vpcframe_synthetic.coverage import Overlap, pose_overlap
+from vpcframe_synthetic.trajectory import DriveStyle, Trajectory, make_trajectory
+from vpcframe_synthetic.weather import WEATHERS
+from vpcframe_synthetic.world import World
 
 ROLES = ("train", "test")
 #: How each role drives (the test robot is a little faster and keeps further right).
@@ -33,7 +33,7 @@ START_HOUR_UTC = 15
 @dataclass(frozen=True)
 class SessionSpec:
     """One session to generate: ``date`` (``YYYY-MM-DD``, the folder name), ``weather`` (a
-    key of :data:`~vpcframe.data.synthetic.weather.WEATHERS`), ``role`` (``train`` or
+    key of :data:`~vpcframe_synthetic.weather.WEATHERS`), ``role`` (``train`` or
     ``test``; test routes are drawn against the train route) and ``n_images``."""
 
     date: str

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from vpcframe.data.synthetic import network as net
-from vpcframe.data.synthetic.objects import Poles, Trees
-from vpcframe.data.synthetic.raster import DistanceField
+from vpcframe_synthetic import network as net
+from vpcframe_synthetic.objects import Poles, Trees
+from vpcframe_synthetic.raster import DistanceField
 
 
 class _TreeSet:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from vpcframe.data.synthetic.network import resample_polyline
+from vpcframe_synthetic.network import resample_polyline
 
 _DS = 0.05  # metres between geometry samples
 

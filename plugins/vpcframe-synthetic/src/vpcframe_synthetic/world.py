@@ -2,12 +2,12 @@
 ground map. :func:`generate_world` is deterministic for ``(preset, seed)``.
 
 Metres, ``x`` north, ``y`` east. Each part is made by its own module: the paths by
-:mod:`~vpcframe.data.synthetic.network`, the buildings by
-:mod:`~vpcframe.data.synthetic.buildings` (their facades by
-:mod:`~vpcframe.data.synthetic.facades`), trees and lamp posts by
-:mod:`~vpcframe.data.synthetic.streetscape`, the ground map by
-:mod:`~vpcframe.data.synthetic.ground`; the object arrays are defined in
-:mod:`~vpcframe.data.synthetic.objects`.
+:mod:`~vpcframe_synthetic.network`, the buildings by
+:mod:`~vpcframe_synthetic.buildings` (their facades by
+:mod:`~vpcframe_synthetic.facades`), trees and lamp posts by
+:mod:`~vpcframe_synthetic.streetscape`, the ground map by
+:mod:`~vpcframe_synthetic.ground`; the object arrays are defined in
+:mod:`~vpcframe_synthetic.objects`.
 """
 
 from __future__ import annotations
@@ -16,14 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vpcframe.data.synthetic import network as net
-from vpcframe.data.synthetic.buildings import make_buildings
-from vpcframe.data.synthetic.facades import Facades, sample_facades
-from vpcframe.data.synthetic.ground import GROUND_RES_M, ground_map
-from vpcframe.data.synthetic.objects import Buildings, Poles, Trees, Walls, building_walls
-from vpcframe.data.synthetic.presets import WorldPreset
-from vpcframe.data.synthetic.raster import DistanceField, Grid, draw_polyline, fill_disc, fill_polygon
-from vpcframe.data.synthetic.streetscape import place_poles, place_trees
+from vpcframe_synthetic import network as net
+from vpcframe_synthetic.buildings import make_buildings
+from vpcframe_synthetic.facades import Facades, sample_facades
+from vpcframe_synthetic.ground import GROUND_RES_M, ground_map
+from vpcframe_synthetic.objects import Buildings, Poles, Trees, Walls, building_walls
+from vpcframe_synthetic.presets import WorldPreset
+from vpcframe_synthetic.raster import DistanceField, Grid, draw_polyline, fill_disc, fill_polygon
+from vpcframe_synthetic.streetscape import place_poles, place_trees
 
 _OCCUPANCY_RES_M = 0.5
 _MARGIN_M = 70.0
@@ -38,7 +38,7 @@ class World:
         network: the paths (the robot drives on their centre lines).
         buildings, facades, trees, poles: the scene objects.
         grid: geometry of the ground rasters (``GROUND_RES_M`` metres per cell).
-        ground: ``grid.shape`` uint8 material (:data:`~vpcframe.data.synthetic.ground.GRASS`, ...).
+        ground: ``grid.shape`` uint8 material (:data:`~vpcframe_synthetic.ground.GRASS`, ...).
         ground_texture: ``grid.shape`` float32 brightness factor around 1 (fine texture).
         campus_lo, campus_hi: ``(2,)`` bounding box of the path grid.
     """

@@ -1,4 +1,4 @@
-# The default experiment: the built-in synthetic campus, the location strategy, the offline
+# The default experiment: the synthetic campus (plugins/vpcframe-synthetic), the location strategy, the offline
 # pretrained EfficientNet-Lite0, CPU. Every group option is an entry-point plugin name.
 defaults:
   - vpcframe_schema

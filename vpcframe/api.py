@@ -77,16 +77,30 @@ __all__ = [
 ]
 
 # --- Dataset building (issue #20: what the synthetic world, plugins/vpcframe-synthetic, needs) ---
-from vpcframe.cached_folder import MANIFEST_NAME as CACHED_FOLDER_MANIFEST  # noqa: E402
-from vpcframe.cached_folder import cached_folder, is_cached_folder  # noqa: E402
-from vpcframe.data.nclt import load_nclt_session  # noqa: E402
-from vpcframe.data.nclt_layout import write_camera_image as write_nclt_image  # noqa: E402
-from vpcframe.data.nclt_layout import write_groundtruth as write_nclt_groundtruth  # noqa: E402
-from vpcframe.groundtruth import match_to_training  # noqa: E402
-from vpcframe.storage import content_key  # noqa: E402
+# Imported on first use (PEP 562), so that importing vpcframe.api stays light (no scipy, no
+# image cache): ``from vpcframe.api import cached_folder`` gives the object named here.
+_DATASET_BUILDING = {
+    "CACHED_FOLDER_MANIFEST": ("vpcframe.cached_folder", "MANIFEST_NAME"),
+    "cached_folder": ("vpcframe.cached_folder", "cached_folder"),
+    "is_cached_folder": ("vpcframe.cached_folder", "is_cached_folder"),
+    "content_key": ("vpcframe.storage", "content_key"),
+    "load_nclt_session": ("vpcframe.data.nclt", "load_nclt_session"),
+    "write_nclt_groundtruth": ("vpcframe.data.nclt_layout", "write_groundtruth"),
+    "write_nclt_image": ("vpcframe.data.nclt_layout", "write_camera_image"),
+    "match_to_training": ("vpcframe.groundtruth", "match_to_training"),
+}
+__all__ += list(_DATASET_BUILDING)
 
-__all__ += [
-    "CACHED_FOLDER_MANIFEST", "cached_folder", "is_cached_folder", "content_key",
-    "load_nclt_session", "write_nclt_groundtruth", "write_nclt_image", "match_to_training",
-]
+
+def __getattr__(name: str) -> object:
+    if name not in _DATASET_BUILDING:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    module, attribute = _DATASET_BUILDING[name]
+    value = getattr(importlib.import_module(module), attribute)
+    globals()[name] = value
+    return value
+
+
 # --- end of the dataset-building block ---

@@ -46,13 +46,13 @@ def cached_folder(folder: Path, build: Callable[[Path], Mapping[str, Any] | None
         return None if meta is None else folder
 
     def broken(problem: str) -> None:
-        log.warning("%s %s is incomplete or damaged (%s); building it again", what, folder, problem)
+        log.warning("%s %s cannot be reused (%s); building it again", what, folder, problem)
 
     def create() -> Path:
         tmp = storage.temporary_path(folder)
         try:
             tmp.mkdir(parents=True)
-            log.info("building %s %s", what, folder)
+            log.debug("building %s %s", what, folder)
             info = dict(build(tmp) or {})
             files = [p for p in sorted(tmp.rglob("*")) if p.is_file()]
             storage.write_manifest(tmp / MANIFEST_NAME, kind=kind, version=version, key=key,

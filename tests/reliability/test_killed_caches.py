@@ -42,7 +42,7 @@ def test_world_generation_killed_leaves_nothing_trusted(tmp_path):
 
     cache = tmp_path / "cache"
     job = start(TINY, tmp_path / "outputs", cache)
-    job.wait_for(r"building synthetic world")
+    job.wait_for(r"generating synthetic world")
     time.sleep(1.0)
     job.proc.kill()
     job.finish(60)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,8 @@ from vpcframe_synthetic.render import Renderer
 from vpcframe_synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
 from vpcframe_synthetic.weather import WEATHERS
 from vpcframe_synthetic.world import World, generate_world
+
+log = logging.getLogger(__name__)
 
 #: Bumped whenever the same parameters would generate different files (3: the sign letters
 #: are drawn with Pillow's default font instead of a 5×7 bitmap font, and read left to right:
@@ -181,10 +184,13 @@ def ensure_world(params: GenerationParams, cache_root: Path, progress: bool = Tr
     wait and reuse it) and interruptions (built under a temporary name, the manifest written
     last, then renamed into place; see :func:`vpcframe.api.cached_folder`).
     """
+    folder = Path(cache_root) / params.folder_name()
+
     def build(tmp: Path) -> dict:
+        log.info("generating synthetic world %s", folder)
         summary = write_world(params, tmp, progress=progress)
         return {"sessions": [s["date"] for s in summary["sessions"]]}
 
-    return cached_folder(Path(cache_root) / params.folder_name(), build, kind=MANIFEST_KIND,
+    return cached_folder(folder, build, kind=MANIFEST_KIND,
                          version=GENERATOR_VERSION, inputs=params.key_inputs(),
                          what="synthetic world")

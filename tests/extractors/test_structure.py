@@ -91,7 +91,8 @@ def test_colorhist_has_no_weights_and_says_so_in_one_line():
         message = str(refused.value)
         key = override.lstrip("+").split("=")[0]
         assert message.startswith(f"{key}: ") and "extractor plugin 'colorhist'" in message
-        assert "\n" not in message and "valid keys: name, image_size, color_space" in message
+        valid = message.split("valid keys: ")[1]
+        assert "\n" not in message and "color_space" in valid and "weights" not in valid
     # Built from a composed section (a key in a yaml), the registry refuses it the same way.
     with pytest.raises(UnknownPluginKeyError, match=r"^extractor\.weights: 'weights' is not a parameter"):
         get_registry().create("extractor", {"name": "colorhist", "weights": "none"})

@@ -25,7 +25,7 @@ from vpcframe.tracking.sweep_labels import (
     sweep_title,
     swept_keys,
 )
-from vpcframe.tracking.sweep_members import note_reused_run, reused_run_ids
+from vpcframe.tracking.sweep_labels import note_reused_run, reused_run_ids
 
 PAPER = ("time", "location", "time_appearance", "location_appearance")
 

@@ -96,7 +96,12 @@ def test_skip_completed_rerun_skips_every_job_and_returns_their_metrics(table1):
     assert reused.keys() == before.keys()
     for run_id, value in reused.items():
         assert value == pytest.approx(before[run_id], rel=1e-7)
-    assert "no sweep report" in proc.stdout + proc.stderr  # nothing new to report
+    # the resumed sweep's report is whole (#21): every job, all four from the earlier runs
+    assert "finished runs: 4 (4 from earlier runs, reused by tracking.skip_completed)" in \
+        proc.stdout + proc.stderr
+    parent = second.client.get_run(second.parent.info.run_id)
+    assert {f"{s}/test/sr_top5_n" for s in PAPER} <= set(parent.data.metrics)
+    assert all(s in parent.data.tags["mlflow.note.content"] for s in PAPER)
 
 
 def test_submitit_local_runs_two_jobs(tmp_path, shared_cache):

@@ -22,11 +22,11 @@ from vpcframe.config.check import check_argv
 from vpcframe.config.digest import config_hash
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
-from vpcframe.tracking import names, sweep_labels
+from vpcframe.tracking import names
 from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.params import job_run_name
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
-from vpcframe.tracking.sweep_labels import job_params, job_tags
+from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
 
 log = logging.getLogger("vpcframe")
 
@@ -87,7 +87,7 @@ def run_job(cfg: DictConfig) -> float | None:
         with run, outcome.recorded(run, job_dir, redactor):
             resume_from = checkpoints.register_job(resolved, cfg, run)
             run.log_params(redactor.mapping(job_params(resolved)))  # #21: what a reader needs
-            run.set_tags(redactor.mapping(job_tags(resolved, sweep_labels.parent_tags(run))))
+            run.set_tags(redactor.mapping(job_tags(resolved, parent_tags(run))))
             run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
             result = run_experiment(parts, job_dir, run)
             record_experiment(result, run, parts.plots)

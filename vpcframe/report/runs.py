@@ -2,7 +2,7 @@
 
 A report reads either every finished run of an experiment or the finished runs of one sweep:
 its parent run's children (tag ``mlflow.parentRunId``) and the earlier runs that a resumed
-sweep reused (:mod:`vpcframe.tracking.sweep_members`). Sweep parents themselves (tag
+sweep reused (:mod:`vpcframe.tracking.sweep_labels`). Sweep parents themselves (tag
 ``vpcframe.sweep_parent``) and runs that logged no ``test/`` metric are left out and counted.
 """
 
@@ -22,7 +22,7 @@ from vpcframe.config.resolvers import DEFAULT_DATABASE, sqlite_path, sqlite_uri
 from vpcframe.report.columns import IDENTITIES, MetricColumn
 from vpcframe.report.metric_columns import discover_columns
 from vpcframe.tracking import names
-from vpcframe.tracking.sweep_members import reused_run_ids
+from vpcframe.tracking.sweep_labels import reused_run_ids
 
 #: Runs fetched per search request.
 _PAGE_SIZE = 1000
@@ -109,7 +109,10 @@ def select_runs(
 
     candidates = list(_search(client, experiment_id, filter_string))
     known = {run.info.run_id for run in candidates}
-    candidates += [run for run in _reused(client, reused) if run.info.run_id not in known]
+    if reused:  # the earlier runs a resumed sweep reused (deleted ones are not found)
+        ids = ", ".join(f"'{run_id}'" for run_id in reused)
+        candidates += [run for run in _search(client, experiment_id, f"attributes.run_id IN ({ids})")
+                       if run.info.run_id not in known]
     finished = [run for run in candidates if run.info.status == "FINISHED"]
     skipped = {"sweep parent": 0, "no test metrics": 0}
     kept = []
@@ -146,17 +149,6 @@ def _get_run(client: MlflowClient, run_id: str) -> Run:
         return client.get_run(run_id)
     except MlflowException as exc:
         raise ReportError(f"no MLflow run with id {run_id!r} in this tracking store") from exc
-
-
-def _reused(client: MlflowClient, run_ids: Iterable[str]) -> Iterable[Run]:
-    """The runs of ``run_ids`` that still exist and are not deleted."""
-    for run_id in run_ids:
-        try:
-            run = client.get_run(run_id)
-        except MlflowException:
-            continue
-        if run.info.lifecycle_stage == "active":
-            yield run
 
 
 def _search(client: MlflowClient, experiment_id: str, filter_string: str) -> Iterable[Run]:

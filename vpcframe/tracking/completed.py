@@ -50,7 +50,7 @@ def completed_metrics(tracking_uri: str, experiment: str, digest: str) -> dict[s
              "experiment %r; returning that run's metrics (tracking.skip_completed=true)",
              digest, run.info.run_id, run.info.run_name, experiment)
     from vpcframe.tracking.mlflow_run import parent_run_id_from_env
-    from vpcframe.tracking.sweep_members import note_reused_run
+    from vpcframe.tracking.sweep_labels import note_reused_run
 
     note_reused_run(client, run, parent_run_id_from_env())  # #21: the sweep's report has it
     return dict(run.data.metrics)

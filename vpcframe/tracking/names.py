@@ -26,24 +26,16 @@ PARTITION_ARTIFACT = "partition.csv"
 PARTITION_MAP_ARTIFACT = "plots/partition_map.png"
 PER_CLASS_ARTIFACT = "per_class.csv"
 
-# Comparing runs in the MLflow UI (issue #21; docs/TRACKING.md "Compare in the UI").
-#: Parent and children: the sweep's short title (``paper_table1 · 12 jobs``), the parent's name.
-SWEEP_TAG = "vpcframe.sweep"
-#: Parent: the keys the sweep varies, comma-separated (``strategy,seed``).
-SWEPT_KEYS_TAG = "vpcframe.swept_keys"
-#: Parent: the sweeper's own ``hydra.sweeper.params`` (an experiment's sweep), ``key=values ...``.
-SWEEPER_PARAMS_TAG = "vpcframe.sweeper_params"
-#: Children: the strategy's entry-point name and the seed; another swept key ``k``: ``vpcframe.k``.
-STRATEGY_TAG = "vpcframe.strategy"
+# Comparing runs in the MLflow UI (docs/TRACKING.md, "What a run records", "A sweep's parent run").
+SWEEP_TAG = "vpcframe.sweep"  # parent and children: the parent's name, "paper_table1 · 12 jobs"
+SWEPT_KEYS_TAG = "vpcframe.swept_keys"  # parent: "strategy,seed"
+SWEEPER_PARAMS_TAG = "vpcframe.sweeper_params"  # parent: a preset's own hydra.sweeper.params
+STRATEGY_TAG = "vpcframe.strategy"  # children (and vpcframe.<key> for another swept key)
 SEED_TAG = "vpcframe.seed"
-#: Parent: ``vpcframe.reused.<run id>`` names an earlier FINISHED run that a skipped job reused.
-REUSED_TAG_PREFIX = "vpcframe.reused."
-#: MLflow's run description (Markdown), shown on the run's page.
-NOTE_TAG = "mlflow.note.content"
-#: Prefix of values that depend on a cache's state, not on the result (tags, ignored by reports).
-SYSTEM_PREFIX = "system/"
-#: The headline metrics: on a sweep's parent as ``<group>/<metric>_mean|_std|_n``.
+REUSED_TAG_PREFIX = "vpcframe.reused."  # parent: + the id of an earlier run a skipped job reused
+UI_VIEW_TAG = "vpcframe.ui_view"  # parent: the saved runs-table view of the sweep
+NOTE_TAG = "mlflow.note.content"  # a run's description (Markdown)
+SYSTEM_PREFIX = "system/"  # tags that depend on a cache's state, not on the result
+#: On a sweep's parent as ``<group>/<metric>_mean|_std|_n``.
 HEADLINE_METRICS = ("test/sr_top5", "test/sr_top1", "test/nsr_top1", "test/loss",
                     "test/loc_median_m", "partition/n_classes")
-#: Parent: the UI's saved view of the sweep's runs grouped by strategy (``#/experiments/...``).
-UI_VIEW_TAG = "vpcframe.ui_view"

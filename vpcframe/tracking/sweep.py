@@ -42,7 +42,6 @@ class MlflowSweepCallback(Callback):
     ``tracking.report_group_by``) is written to ``<sweep dir>/report`` and logged to the parent
     run: files under ``report/`` (with plots when ``tracking.report_at_end=true``), Table 1 as
     its description, ``<group>/<metric>_mean|_std|_n`` metrics (:mod:`vpcframe.report.parent`).
-    The parent is named by :func:`~vpcframe.tracking.sweep_labels.sweep_title`.
     """
 
     def __init__(self) -> None:
@@ -63,12 +62,12 @@ class MlflowSweepCallback(Callback):
         _report_options(config, "check")  # a bad group-by key fails before any job runs
         redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
         overrides = redactor(" ".join(config.hydra.overrides.task))  # no URI credentials
+        tags = _sweep_tags(config, redactor)
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
             experiment=str(config.tracking.experiment),
-            run_name=redactor(_run_name(config)),
-            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides,
-                  **_sweep_tags(config, redactor)},
+            run_name=tags[names.SWEEP_TAG],
+            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides, **tags},
             artifact_location=config.tracking.get("artifact_location"),
         )
         run.log_params({"sweep.overrides": overrides or "(none)"})
@@ -148,18 +147,12 @@ def _sweeper_params(config: DictConfig) -> dict[str, str]:
     return {str(k): str(v) for k, v in params.items()}
 
 
-def _run_name(config: DictConfig) -> str:
-    """The parent's name: :func:`~vpcframe.tracking.sweep_labels.sweep_title` of the sweep
-    (``paper_table1 · 12 jobs``, at most 40 characters)."""
-    return sweep_title(config.hydra.overrides.task, _sweeper_params(config))
-
-
 def _sweep_tags(config: DictConfig, redactor: Any) -> dict[str, str]:
-    """The parent's tags for the UI: its title (also on every child), the swept keys and the
-    sweeper's own params (the full list of what the sweep varies)."""
+    """The parent's tags for the UI: its title (its name, and a tag of every child), the swept
+    keys and the sweeper's own params (with the overrides tag: all that the sweep varies)."""
     task = [str(o) for o in config.hydra.overrides.task]
     overrides = sweep_overrides(task, _sweeper_params(config))
-    tags = {names.SWEEP_TAG: redactor(_run_name(config)),
+    tags = {names.SWEEP_TAG: redactor(sweep_title(task, _sweeper_params(config))),
             names.SWEPT_KEYS_TAG: ",".join(swept_keys(overrides))}
     own = overrides[: len(overrides) - len(task)]  # those the command line does not override
     if own:

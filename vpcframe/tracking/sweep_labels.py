@@ -1,13 +1,17 @@
 """What tells runs apart in the MLflow UI: a sweep's short title, the tags the runs table's
-"Group by" uses, the params a reader needs (docs/TRACKING.md, "What a run records")."""
+"Group by" uses, the params a reader needs (docs/TRACKING.md, "What a run records"), and the
+earlier runs a resumed sweep reused (so that its report has every job)."""
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Any, Iterable, Mapping
 
 from vpcframe.tracking import names
 from vpcframe.tracking.params import _lookup, flatten_config
+
+log = logging.getLogger(__name__)
 
 #: Longest parent run title: what the runs table shows without cutting it.
 MAX_TITLE_LENGTH = 40
@@ -122,3 +126,22 @@ def parent_tags(run: Any) -> dict[str, str] | None:
         return dict(run.client.get_run(parent).data.tags) if parent else None
     except Exception:  # noqa: BLE001 - a label, not a result
         return None
+
+
+def note_reused_run(client: Any, run: Any, parent_run_id: str | None) -> None:
+    """Tag the sweep's parent run (``parent_run_id``; ``None``: no sweep) with the FINISHED
+    ``run`` a skipped job reused: ``vpcframe.reused.<run id> = <run name>``. Only warns on
+    failure (the job's result is known; the report then lacks one row)."""
+    if parent_run_id and parent_run_id != run.info.run_id:
+        try:
+            client.set_tag(parent_run_id, names.REUSED_TAG_PREFIX + run.info.run_id,
+                           run.info.run_name or "")
+        except Exception as exc:  # noqa: BLE001
+            log.warning("could not record the reused run %s on the parent run %s: %s",
+                        run.info.run_id, parent_run_id, exc)
+
+
+def reused_run_ids(parent_tags: Mapping[str, str]) -> list[str]:
+    """The ids of the earlier runs a sweep reused, from its parent run's tags (sorted)."""
+    prefix = names.REUSED_TAG_PREFIX
+    return sorted(k[len(prefix):] for k in parent_tags if k.startswith(prefix))

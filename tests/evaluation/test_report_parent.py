@@ -4,6 +4,7 @@ sweep (the earlier runs it reused too); the labels and tags that tell runs apart
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -20,12 +21,13 @@ from vpcframe.tracking.sweep_labels import (
     MAX_TITLE_LENGTH,
     job_params,
     job_tags,
+    note_reused_run,
+    reused_run_ids,
     session_tags,
     sweep_overrides,
     sweep_title,
     swept_keys,
 )
-from vpcframe.tracking.sweep_labels import note_reused_run, reused_run_ids
 
 PAPER = ("time", "location", "time_appearance", "location_appearance")
 
@@ -100,6 +102,13 @@ def test_the_parent_gets_table1_as_description_and_mean_std_n_per_strategy(resum
     assert [row.split("|")[1].strip() for row in rows] == ["Strategy", *PAPER]  # paper order
     assert "%" in rows[1] and "±" in rows[1]
     assert {a.path for a in client.list_artifacts(parent, "report")} >= {"report/report.md"}
+    # the saved UI view it links to: every run of the sweep, grouped by strategy
+    view = run.data.tags[names.UI_VIEW_TAG]
+    assert f"]({view})" in note and view.endswith(f"viewStateShareKey=vpcframe-{parent}")
+    saved = client.get_experiment(run.info.experiment_id).tags[f"mlflow.sharedViewState.vpcframe-{parent}"]
+    state = json.loads(saved)
+    assert state["groupBy"]["groupByKeys"] == [{"mode": "tag", "groupByData": "vpcframe.strategy"}]
+    assert all(r.info.run_id in state["searchFilter"] for r in [*earlier, *now])
 
 
 def test_group_labels_keep_other_keys_and_only_characters_mlflow_accepts(tmp_path):

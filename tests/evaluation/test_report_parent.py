@@ -139,6 +139,12 @@ def test_the_parent_run_name_says_what_the_sweep_is(task, own, title):
     assert sweep_title(task, own) == title
 
 
+def test_an_optuna_sweep_is_named_by_its_trials():
+    own = {"strategy.K": "int(interval(10, 200))", "strategy.n_appearance": "int(interval(2, 16))"}
+    assert sweep_title(["experiment=tune_k"], own, n_trials=12) == "tune_k · 12 trials"
+    assert swept_keys(sweep_overrides(["experiment=tune_k"], own)) == list(own)
+
+
 def test_a_long_sweep_title_keeps_its_job_count():
     title = sweep_title(["experiment=paper_table1", *(f"strategy.option_{i}=1,2" for i in range(6))])
     assert len(title) == MAX_TITLE_LENGTH and title.endswith("… · 64 jobs")

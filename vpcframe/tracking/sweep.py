@@ -152,7 +152,8 @@ def _sweep_tags(config: DictConfig, redactor: Any) -> dict[str, str]:
     keys and the sweeper's own params (with the overrides tag: all that the sweep varies)."""
     task = [str(o) for o in config.hydra.overrides.task]
     overrides = sweep_overrides(task, _sweeper_params(config))
-    tags = {names.SWEEP_TAG: redactor(sweep_title(task, _sweeper_params(config))),
+    title = sweep_title(task, _sweeper_params(config), config.hydra.sweeper.get("n_trials"))
+    tags = {names.SWEEP_TAG: redactor(title),
             names.SWEPT_KEYS_TAG: ",".join(swept_keys(overrides))}
     own = overrides[: len(overrides) - len(task)]  # those the command line does not override
     if own:

@@ -73,10 +73,12 @@ def swept_keys(overrides: Iterable[str]) -> list[str]:
             if o.is_sweep_override() and not o.is_hydra_override()]
 
 
-def sweep_title(task: Iterable[str], sweeper_params: Mapping[str, Any] | None = None) -> str:
+def sweep_title(task: Iterable[str], sweeper_params: Mapping[str, Any] | None = None,
+                n_trials: int | None = None) -> str:
     """The parent run's name, at most :data:`MAX_TITLE_LENGTH` characters: ``paper_table1 · 12
     jobs`` (an experiment preset, plus the keys the command line sweeps), ``sweep strategy×seed
-    · 8 jobs`` otherwise; no count for an interval or glob sweep. The head is cut (``…``)."""
+    · 8 jobs`` otherwise; an interval or glob sweep gives ``· <n_trials> trials`` (Optuna's) or
+    no count. The head is cut (``…``)."""
     task = [str(o) for o in task]
     parsed = _parse(sweep_overrides(task, sweeper_params))
     experiment = next((o.value() for o in parsed if o.key_or_group == "experiment"
@@ -86,6 +88,7 @@ def sweep_title(task: Iterable[str], sweeper_params: Mapping[str, Any] | None = 
     counts = [_n_values(o) for o in parsed if not o.is_hydra_override()]
     n = None if None in counts else math.prod(counts)
     tail = "" if n is None else f" · {n} job{'s' if n != 1 else ''}"
+    tail = f" · {n_trials} trials" if n is None and n_trials else tail
     room = MAX_TITLE_LENGTH - len(tail)
     return (head if len(head) <= room else head[: room - 1].rstrip() + "…") + tail
 

@@ -38,6 +38,7 @@ from vpcframe.stages.sessions import load_sessions
 from vpcframe.tracking.mlflow_run import JobRun
 from vpcframe.tracking.progress import StageClock
 from vpcframe.types import Session
+from vpcframe.validation import check_seed
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +91,7 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
         model=_section(cfg, "model", ModelConfig),
         trainer=_section(cfg, "trainer", TrainerConfig),
         discovery=_section(cfg, "discovery", DiscoveryConfig),
-        seed=int(cfg.seed),
+        seed=check_seed("seed", cfg.seed),  # reliab-b #27.13: numpy's range, before the run
         paths=_section(cfg, "paths", PathsConfig),
         plots=_section(cfg, "plots", PlotsConfig),
     )

@@ -80,6 +80,17 @@ def check_real(key: str, value: Any, low: float | None = None, high: float | Non
     return float(value)
 
 
+#: The largest seed numpy's legacy generator (and so ``pl.seed_everything``) accepts.
+MAX_SEED = 2**32 - 1
+
+
+def check_seed(key: str, value: Any) -> int:
+    """``value`` as a random seed: an integer in ``[0, 2**32 - 1]`` (numpy's range)."""
+    if not is_int(value) or not 0 <= value <= MAX_SEED:
+        raise ValueError(f"{key} must be an integer in [0, 2**32 - 1 = {MAX_SEED}], got {value!r}")
+    return int(value)
+
+
 def check_bool(key: str, value: Any) -> bool:
     """``value`` if it is a bool (``true``/``false`` in YAML; 0/1 are refused)."""
     if not isinstance(value, bool):

@@ -69,7 +69,8 @@ def run_job(cfg: DictConfig) -> float | None:
             run = start_job_run(
                 tracking_uri=str(cfg.tracking.uri),
                 experiment=str(cfg.tracking.experiment),
-                run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
+                # redacted: a name may pull a secret in (${oc.env:MLFLOW_TRACKING_PASSWORD})
+                run_name=redactor(cfg.tracking.run_name or job_run_name(resolved, hydra_cfg)),
                 tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
                       CONFIG_HASH_TAG: digest},
                 parent_run_id=parent_run_id_from_env(),

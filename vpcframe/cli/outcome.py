@@ -116,6 +116,9 @@ def recorded(run, job_dir: Path, redact: Callable[[str], str] = str) -> Iterator
     try:
         yield
     except BaseException as caught:
+        from vpcframe.tracking.space_reserve import release_on_disk_full
+
+        release_on_disk_full(caught)  # reliab-b #27.5: room for the marker and the run's end
         record_failure(as_interrupt(caught), run, job_dir, redact)
         raise
 

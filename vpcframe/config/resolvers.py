@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from urllib.parse import unquote
+from urllib.parse import quote, unquote
 
 from omegaconf import OmegaConf
 
@@ -13,8 +13,12 @@ DEFAULT_DATABASE = "mlflow.db"
 
 
 def sqlite_uri(path: str) -> str:
-    """``sqlite:///<absolute path>`` for a path relative to the current folder."""
-    return SQLITE_PREFIX + str(Path(path).expanduser().resolve())
+    """``sqlite:///<absolute path, percent-encoded>`` for a path relative to the current folder.
+
+    Every character but letters, digits, ``/`` and ``_.-~`` is percent-encoded (``?`` would
+    start a query, ``#`` a fragment, a literal ``%20`` would be decoded to a space), so the
+    database lands at ``path`` itself; SQLAlchemy and :func:`sqlite_path` decode it back."""
+    return SQLITE_PREFIX + quote(str(Path(path).expanduser().resolve()), safe="/")
 
 
 def sqlite_path(tracking_uri: str) -> Path | None:

@@ -17,8 +17,10 @@ change, content does not) reuses it without decoding a single image.
 Keys, the file lock (``<name>.lock``: parallel jobs of a Hydra sweep build it once), the
 re-check under the lock, the atomic writes (temporary file next to the target, ``fsync``,
 rename) and the manifest (renamed last: the commit marker) are those of the one cache
-primitive, :mod:`vpcframe.storage`. The array is built in place in its temporary file and
-readers open it with ``mmap_mode="r"``: the images are held once, by the page cache.
+primitive, :mod:`vpcframe.storage`. The array is written row by row with ordinary file writes
+into its temporary file (after a check that the folder has room for it: a full disk is one
+line naming the folder, the bytes needed and free, never a SIGBUS) and readers open it with
+``mmap_mode="r"``: the images are held once, by the page cache.
 
 Undecodable sources follow ``on_bad_image``: ``"skip"`` leaves them out (logged with a warning
 and listed in :attr:`CachedImages.bad`), ``"error"`` raises
@@ -28,10 +30,13 @@ earlier under ``"skip"`` recorded it).
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import hashlib
 import logging
 import os
 import re
+import shutil
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -53,7 +58,6 @@ CACHE_FORMAT = 3
 MANIFEST_KIND = "images"
 #: Bytes read from each end of a source file for its content identity.
 IDENTITY_BYTES = 4096
-_CHUNK_ROWS = 256
 
 
 @dataclass(frozen=True)
@@ -246,57 +250,76 @@ def _build(
 ) -> CachedImages:
     n, size = len(sources), transform.image_size
     workers = num_workers or max(1, min(4, os.cpu_count() or 1))
-    tmp_paths: list[Path] = []
     kept: list[int] = []
     bad: list[str] = []
     reasons: list[str] = []
+    tmp = storage.temporary_path(npy)
+    check_free_space(npy.parent, _HEADER_BYTES + n * size * size * 3)
     try:
-        tmp = storage.temporary_path(npy)
-        tmp_paths.append(tmp)
-        shape = (max(n, 1), size, size, 3)
-        rows = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
-        bar = tqdm(total=n, desc=f"decoding {label}", unit="img", disable=not progress)
-        with bar:
-            for i, result in enumerate(_decoded_in_order(sources, transform, workers)):
-                bar.update(1)
-                if isinstance(result, BadImageError):
-                    if on_bad_image == "error":
-                        raise result
-                    log.warning("skipping undecodable image %s: %s", result.path, result.reason)
-                    bad.append(str(Path(sources[i]).absolute()))
-                    reasons.append(result.reason)
-                    continue
-                rows[len(kept)] = result
-                kept.append(i)
-        rows.flush()
-        del rows
+        # Ordinary sequential writes, not a memmap: a full disk is then ENOSPC from write(2),
+        # not a SIGBUS that kills the process (docs/RELIABILITY.md, "disk full").
+        with _disk_full_names(npy.parent), open(tmp, "wb") as f:
+            f.write(_npy_header(0, size))
+            bar = tqdm(total=n, desc=f"decoding {label}", unit="img", disable=not progress)
+            with bar:
+                for i, result in enumerate(_decoded_in_order(sources, transform, workers)):
+                    bar.update(1)
+                    if isinstance(result, BadImageError):
+                        if on_bad_image == "error":
+                            raise result
+                        log.warning("skipping undecodable image %s: %s", result.path,
+                                    result.reason)
+                        bad.append(str(Path(sources[i]).absolute()))
+                        reasons.append(result.reason)
+                        continue
+                    f.write(np.ascontiguousarray(result, dtype=np.uint8).data)
+                    kept.append(i)
+            f.seek(0)
+            f.write(_npy_header(len(kept), size))  # the same length whatever the count
         if not kept:  # nothing to cache; the caller reports the empty session
             empty = np.zeros((0, size, size, 3), dtype=np.uint8)
             return CachedImages(empty, np.zeros(0, np.int64), tuple(bad), key, None, n_decoded=n)
-        if len(kept) < n:
-            tmp = _compact(tmp, len(kept), npy, tmp_paths)
-        storage.publish(tmp, npy)
-        storage.write_manifest(meta_path, kind=MANIFEST_KIND, version=CACHE_FORMAT, key=key,
-                               inputs=inputs, files=[npy], label=label, kept=kept, bad=bad,
-                               bad_reasons=reasons)
+        with _disk_full_names(npy.parent):
+            storage.publish(tmp, npy)
+            storage.write_manifest(meta_path, kind=MANIFEST_KIND, version=CACHE_FORMAT, key=key,
+                                   inputs=inputs, files=[npy], label=label, kept=kept, bad=bad,
+                                   bad_reasons=reasons)
     finally:
-        for p in tmp_paths:
-            p.unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
     images = np.load(npy, mmap_mode="r")
     return CachedImages(images, np.asarray(kept, np.int64), tuple(bad), key, npy, n_decoded=n)
 
 
-def _compact(tmp: Path, n_rows: int, target: Path, tmp_paths: list[Path]) -> Path:
-    """Copy the first ``n_rows`` rows of the memmap at ``tmp`` into a new, exact-size
-    temporary file next to ``target``; returns its path."""
-    src = np.load(tmp, mmap_mode="r")
-    out_path = storage.temporary_path(target)
-    tmp_paths.append(out_path)
-    shape = (n_rows,) + src.shape[1:]
-    out = np.lib.format.open_memmap(out_path, mode="w+", dtype=np.uint8, shape=shape)
-    for start in range(0, n_rows, _CHUNK_ROWS):
-        stop = min(n_rows, start + _CHUNK_ROWS)
-        out[start:stop] = src[start:stop]
-    out.flush()
-    del out, src
-    return out_path
+#: Length of the ``.npy`` header written by :func:`_npy_header` (a multiple of 64, as numpy's).
+_HEADER_BYTES = 128
+
+
+def _npy_header(rows: int, size: int) -> bytes:
+    """A version-1.0 ``.npy`` header of a C-order ``(rows, size, size, 3)`` uint8 array, padded
+    to :data:`_HEADER_BYTES` whatever ``rows`` (so it can be rewritten once the count is known)."""
+    text = repr({"descr": "|u1", "fortran_order": False, "shape": (rows, size, size, 3)})
+    body_len = _HEADER_BYTES - 10  # magic (6) + version (2) + header length (2)
+    body = text.encode("latin1").ljust(body_len - 1) + b"\n"
+    if len(body) != body_len:
+        raise ValueError(f"image cache: shape {(rows, size, size, 3)} too long for its header")
+    return b"\x93NUMPY\x01\x00" + body_len.to_bytes(2, "little") + body
+
+
+def check_free_space(folder: Path, needed: int) -> None:
+    """Raise ``OSError(ENOSPC)`` naming ``folder``, the bytes ``needed`` and those free, when
+    ``folder``'s file system has less than ``needed`` bytes free."""
+    free = shutil.disk_usage(folder).free
+    if free < needed:
+        raise OSError(errno.ENOSPC, "No space left on device",
+                      f"{folder} (the image cache needs {needed} bytes, {free} free)")
+
+
+@contextlib.contextmanager
+def _disk_full_names(folder: Path) -> Iterator[None]:
+    """A disk-full ``OSError`` from the body names ``folder`` (write(2) names no file)."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT) and not exc.filename:
+            raise OSError(exc.errno, exc.strerror, f"{folder} (writing the image cache)") from exc
+        raise

@@ -4,15 +4,18 @@ plugins."""
 from __future__ import annotations
 
 import contextlib
+import logging
 
 import numpy as np
 import torch
 
 from vpcframe.config.schema import TrainerConfig
-from vpcframe.plugins.calls import plugin_call
+from vpcframe.plugins.calls import plugin_call, plugin_identity
 from vpcframe.plugins.contracts import EvalContext, Metric
 from vpcframe.training.data import PlaceDataModule
 from vpcframe.training.module import PlaceClassifier
+
+log = logging.getLogger(__name__)
 
 
 def predict_test_logits(model: PlaceClassifier, datamodule: PlaceDataModule,
@@ -71,7 +74,12 @@ def _autocast(device: torch.device, precision: str):
 
 
 def score(metrics: dict[str, Metric], ctx: EvalContext) -> dict[str, float]:
-    """All metric values, keyed ``test/<key>``. Two metrics giving the same key is an error."""
+    """All metric values, keyed ``test/<key>``. Two metrics giving the same key is an error.
+
+    A value that is not a real number (a string, ``None``, an array) is left out with one
+    warning naming the plugin (name and distribution) and the key; the other values are kept
+    and the run goes on (docs/RELIABILITY.md: "a metric returning a string").
+    """
     values: dict[str, float] = {}
     for name, metric in metrics.items():
         with plugin_call(metric, "compute(ctx)"):
@@ -81,5 +89,21 @@ def score(metrics: dict[str, Metric], ctx: EvalContext) -> dict[str, float]:
             if full in values:
                 raise RuntimeError(f"metric {name!r} produced {full!r}, which another metric "
                                    f"already produced")
-            values[full] = float(value)
+            number = _as_number(value)
+            if number is None:
+                _, plugin, dist = plugin_identity(metric)
+                log.warning("metric plugin %r (%s) returned %s = %.60r, not a number: left out, "
+                            "the other metrics are kept", plugin, dist, full, value)
+                continue
+            values[full] = number
     return values
+
+
+def _as_number(value: object) -> float | None:
+    """``value`` as a float if it is a real number (a 0-d or 1-element array too), else None."""
+    if isinstance(value, (bool, str, bytes)) or value is None:
+        return None
+    try:
+        return float(value)  # numbers, numpy scalars, 1-element tensors
+    except (TypeError, ValueError):
+        return None

@@ -19,7 +19,7 @@ from mlflow.tracking import MlflowClient
 
 from vpcframe import __version__
 from vpcframe.config.resolvers import sqlite_path
-from vpcframe.tracking import names
+from vpcframe.tracking import names, space_reserve
 from vpcframe.tracking.reachability import check_tracking_uri
 from vpcframe.tracking.redact import redact_uri
 from vpcframe.tracking.store import prepare_store
@@ -170,7 +170,13 @@ class JobRun:
 
     def end(self, status: str) -> None:
         """Terminate the run with ``FINISHED``, ``FAILED`` or ``KILLED`` (sets its end time)."""
-        self.client.set_terminated(self.run_id, status)
+        try:
+            self.client.set_terminated(self.run_id, status)
+        except Exception as exc:  # reliab-b #27.5: on a full disk, free the reserve, retry once
+            if not space_reserve.release_on_disk_full(exc):
+                raise
+            self.client.set_terminated(self.run_id, status)
+        space_reserve.release()
         self.status = status
 
 
@@ -193,6 +199,7 @@ def start_job_run(
     location = (artifact_location_uri(artifact_location) if artifact_location
                 else default_artifact_location(tracking_uri, experiment))
     experiment_id = prepare_store(tracking_uri, experiment, location)  # under a file lock
+    space_reserve.hold(sqlite_path(tracking_uri))  # room to end the run on a full disk
     client = MlflowClient(tracking_uri=tracking_uri)
     all_tags = {names.VERSION_TAG: __version__, names.SOURCE_NAME_TAG: "vpcframe"}
     commit = source_git_commit()

@@ -5,7 +5,8 @@ in query parameters. :class:`Redactor` replaces them with ``***`` in any text: M
 and tags, the stored ``config.yaml``, Hydra's ``.hydra/`` files, log records, stdout.
 Authenticate with ``MLFLOW_TRACKING_USERNAME`` / ``MLFLOW_TRACKING_PASSWORD`` (or
 ``MLFLOW_TRACKING_TOKEN``) instead; MLflow reads them from the environment and nothing of
-them is ever written.
+them is ever written: the values of those variables (:data:`CREDENTIAL_ENV_VARS`) are masked
+too, should a config pull one in (``tracking.run_name=${oc.env:MLFLOW_TRACKING_PASSWORD}``).
 
 Contract: ``Redactor(secrets)(text)`` returns ``text`` with every occurrence of each secret
 (and of its percent-encoded form) replaced by ``***``, and with the userinfo of any
@@ -26,6 +27,23 @@ MASK = "***"
 #: Query parameter names whose values are secrets (compared lower-case, substring match).
 SECRET_QUERY_WORDS = ("password", "passwd", "pwd", "secret", "token", "key", "sig", "signature",
                       "credential", "auth")
+
+#: Environment variables whose values are credentials MLflow (or the artifact stores it talks
+#: to: S3, Azure, Databricks) reads: their values are masked wherever they appear, e.g. pulled
+#: into the config by ``${oc.env:MLFLOW_TRACKING_PASSWORD}``. Names from
+#: ``mlflow/environment_variables.py`` and MLflow's artifact repositories (checked against the
+#: installed MLflow by tests/reliability/test_secrets_from_env.py).
+CREDENTIAL_ENV_VARS = (
+    "MLFLOW_TRACKING_PASSWORD", "MLFLOW_TRACKING_TOKEN", "MLFLOW_AUTH_ADMIN_PASSWORD",
+    "MLFLOW_UC_OSS_TOKEN", "MLFLOW_FLASK_SERVER_SECRET_KEY", "MLFLOW_WEBHOOK_SECRET_ENCRYPTION_KEY",
+    "AWS_SECRET_ACCESS_KEY", "AWS_SESSION_TOKEN", "AWS_BEARER_TOKEN_BEDROCK",
+    "AZURE_STORAGE_CONNECTION_STRING", "AZURE_STORAGE_ACCESS_KEY", "AZURE_STORAGE_SAS_TOKEN",
+    "AZURE_API_KEY", "DATABRICKS_TOKEN", "DATABRICKS_CLIENT_SECRET", "DATABRICKS_PASSWORD",
+    "DATABRICKS_REFRESH_TOKEN",
+)
+#: Any other variable of these prefixes whose name holds one of these words is masked too.
+_CREDENTIAL_ENV = re.compile(r"^(MLFLOW|AWS|AZURE|DATABRICKS|GOOGLE)_\w*"
+                             r"(PASSWORD|TOKEN|SECRET|ACCESS_KEY|API_KEY|CONNECTION_STRING)")
 
 _USERINFO = re.compile(r"(?P<scheme>[A-Za-z][A-Za-z0-9+.\-]*://)(?P<userinfo>[^/@\s'\"]+)@")
 
@@ -171,13 +189,21 @@ def install_redaction(redactor: Redactor) -> None:
             setattr(sys, name, _RedactingStream(stream))
 
 
+def env_secrets(env: Mapping[str, str]) -> list[str]:
+    """The values of the credential variables set in ``env`` (:data:`CREDENTIAL_ENV_VARS` and
+    any name matching their pattern); empty ones left out."""
+    return [value for name, value in env.items()
+            if value and (name in CREDENTIAL_ENV_VARS or _CREDENTIAL_ENV.match(name))]
+
+
 def secrets_of_command_line(argv: Iterable[str], env: Mapping[str, str], *uris: str) -> Redactor:
     """A redactor for the URIs given on the command line (``key=scheme://...``), in
-    ``MLFLOW_TRACKING_URI`` and in ``uris``: the first two are known before Hydra prints or
-    writes anything."""
+    ``MLFLOW_TRACKING_URI`` and in ``uris``, and for the credential variables of ``env``
+    (:func:`env_secrets`): all known before Hydra prints or writes anything."""
     given = [arg.split("=", 1)[-1] for arg in argv if "://" in arg]
-    return Redactor.for_uris(*given, env.get("MLFLOW_TRACKING_URI", ""), *uris)
+    uri_based = Redactor.for_uris(*given, env.get("MLFLOW_TRACKING_URI", ""), *uris)
+    return Redactor([*uri_based.secrets, *env_secrets(env)])
 
 
-__all__ = ["MASK", "Redactor", "install_log_redaction", "install_redaction", "redact_uri",
-           "secrets_of_command_line", "uri_secrets"]
+__all__ = ["CREDENTIAL_ENV_VARS", "MASK", "Redactor", "env_secrets", "install_log_redaction",
+           "install_redaction", "redact_uri", "secrets_of_command_line", "uri_secrets"]

@@ -27,12 +27,12 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from vpcframe.config.resolvers import sqlite_path
+from vpcframe.tracking.sqlite_store import create_sqlite_store, repair_sqlite_store
 
 log = logging.getLogger(__name__)
 
 #: Seconds a process waits for another one preparing the same store.
 LOCK_TIMEOUT_S = 600.0
-
 
 
 def lock_path(tracking_uri: str) -> Path:
@@ -44,6 +44,20 @@ def lock_path(tracking_uri: str) -> Path:
     return Path(tempfile.gettempdir()) / f"vpcframe-mlflow-{digest}.lock"
 
 
+def _experiment_id(tracking_uri: str, experiment: str, artifact_location: str | None) -> str:
+    from vpcframe.tracking.mlflow_run import ensure_experiment  # that module calls this one
+
+    client = MlflowClient(tracking_uri=tracking_uri)
+    try:
+        return ensure_experiment(client, experiment, artifact_location)
+    except MlflowException:
+        # Created by a process this lock does not order (another machine): read it back.
+        found = client.get_experiment_by_name(experiment)
+        if found is None:
+            raise
+        return found.experiment_id
+
+
 def prepare_store(tracking_uri: str, experiment: str, artifact_location: str | None = None) -> str:
     """Open (create, migrate) the store of ``tracking_uri`` and make sure ``experiment`` exists,
     under the store's file lock; return the experiment id.
@@ -51,22 +65,22 @@ def prepare_store(tracking_uri: str, experiment: str, artifact_location: str | N
     ``artifact_location`` is the artifact URI a newly created experiment gets (see
     :func:`vpcframe.tracking.mlflow_run.ensure_experiment`).
     """
-    from vpcframe.tracking.mlflow_run import ensure_experiment  # that module calls this one
-
     database = sqlite_path(tracking_uri)
     if database is not None:
         database.parent.mkdir(parents=True, exist_ok=True)
     lock = lock_path(tracking_uri)
     with FileLock(str(lock), timeout=LOCK_TIMEOUT_S):
-        client = MlflowClient(tracking_uri=tracking_uri)
+        # reliab-b #27.5: a SQLite store is created whole (temporary file, then rename), and
+        # one left half-created by an older version is repaired (vpcframe.tracking.sqlite_store).
+        if database is not None and not database.exists():
+            create_sqlite_store(database)
         try:
-            experiment_id = ensure_experiment(client, experiment, artifact_location)
-        except MlflowException:
-            # Created by a process this lock does not order (another machine): read it back.
-            found = client.get_experiment_by_name(experiment)
-            if found is None:
+            experiment_id = _experiment_id(tracking_uri, experiment, artifact_location)
+        except MlflowException as exc:
+            if database is None or not database.is_file():
                 raise
-            experiment_id = found.experiment_id
+            repair_sqlite_store(database, tracking_uri, exc)
+            experiment_id = _experiment_id(tracking_uri, experiment, artifact_location)
     log.debug("MLflow store %s prepared (experiment %r = %s)", tracking_uri, experiment,
               experiment_id)
     return experiment_id

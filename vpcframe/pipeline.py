@@ -229,7 +229,9 @@ def _logger(run: JobRun | None):
         return None
     from vpcframe.training.logger import SharedRunMLFlowLogger
 
-    return SharedRunMLFlowLogger(run.tracking_uri, run.run_id)
+    logger = SharedRunMLFlowLogger(run.tracking_uri, run.run_id)
+    logger._mlflow_client = run.client  # reliab-b #27.3: the job's (guarded) client
+    return logger
 
 
 __all__ = ["ExperimentParts", "ExperimentResult", "build_parts", "run_experiment", "format_metrics"]

@@ -41,9 +41,11 @@ def run_job(cfg: DictConfig) -> float | None:
     # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
     with interpreter.long_lived_imports():
         from vpcframe.pipeline import build_parts, run_experiment
+        from vpcframe.tracking import offline
         from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
         from vpcframe.tracking.experiment import record_experiment
         from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
+        from vpcframe.tracking.server_wait import apply_server_timeout
         from vpcframe.training import checkpoints
 
     signals.install()
@@ -57,6 +59,7 @@ def run_job(cfg: DictConfig) -> float | None:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     try:
         objective = parse_objective(cfg.tracking.objective)
+        apply_server_timeout(cfg.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
         parts = build_parts(cfg)  # every parameter checked before the run exists
         digest = config_hash(resolved)
         if cfg.tracking.skip_completed:
@@ -76,6 +79,7 @@ def run_job(cfg: DictConfig) -> float | None:
                 parent_run_id=parent_run_id_from_env(),
                 artifact_location=cfg.tracking.artifact_location,
             )
+            offline.guard(run, job_dir)  # reliab-b #27.3: a lost server → journal, one line
     except Exception as exc:
         outcome.mark_job_dir(job_dir, exc, redactor)
         if outcome.is_user_error(exc):

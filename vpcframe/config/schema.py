@@ -57,6 +57,10 @@ class TrackingConfig:
     report_at_end: bool = False
     #: ``--group-by`` keys of that report (mean ± std over the other runs, e.g. the seeds).
     report_group_by: List[str] = field(default_factory=lambda: ["strategy"])
+    #: Seconds a job waits for a tracking server that stopped answering before it ends with
+    #: one line, its remaining records kept for ``vpcframe-sync`` (``null``: MLflow's own
+    #: retries, minutes). See ``vpcframe/tracking/server_wait.py``.
+    server_timeout_s: Optional[float] = 60.0
 
 
 @dataclass

@@ -62,6 +62,10 @@ def _create(database: Path) -> None:
     """Create and fully migrate the store in a temporary file, then rename it to ``database``."""
     storage.remove_temporaries(database.parent, database.stem)  # left by killed creators
     tmp = storage.temporary_path(database)
+    mlflow_db_log = logging.getLogger("mlflow.store.db.utils")
+    level = mlflow_db_log.level
+    # MLflow logs each failing statement with its traceback; the error is reported here, once.
+    mlflow_db_log.setLevel(logging.CRITICAL)
     try:
         _open(sqlite_uri(str(tmp)))
         storage.publish(tmp, database)
@@ -70,6 +74,7 @@ def _create(database: Path) -> None:
             raise OSError(errno.ENOSPC, "No space left on device", str(database)) from exc
         raise
     finally:
+        mlflow_db_log.setLevel(level)
         for leftover in (tmp, tmp.with_name(tmp.name + "-journal")):
             leftover.unlink(missing_ok=True)
 

@@ -25,6 +25,7 @@ from pathlib import Path
 from filelock import FileLock
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
+from sqlalchemy.exc import SQLAlchemyError
 
 from vpcframe.config.resolvers import sqlite_path
 from vpcframe.tracking.sqlite_store import create_sqlite_store, repair_sqlite_store
@@ -76,7 +77,7 @@ def prepare_store(tracking_uri: str, experiment: str, artifact_location: str | N
             create_sqlite_store(database)
         try:
             experiment_id = _experiment_id(tracking_uri, experiment, artifact_location)
-        except MlflowException as exc:
+        except (MlflowException, SQLAlchemyError) as exc:  # MLflow lets migration errors out
             if database is None or not database.is_file():
                 raise
             repair_sqlite_store(database, tracking_uri, exc)

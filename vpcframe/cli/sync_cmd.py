@@ -1,0 +1,100 @@
+"""The ``vpcframe-sync`` console script: upload what a job kept on disk when its tracking
+server died (``<job folder>/unsynced/``, :mod:`vpcframe.tracking.offline`), then end its run.
+
+    vpcframe-sync outputs/runs/2026-12-18/08-30-00-123456
+    vpcframe-sync <job folder> --tracking-uri http://mlflow.example.org   # another address
+
+The journal's calls are replayed in order (metrics with their original timestamps and steps,
+params, tags, artifacts, ``error.txt``, then the run's end, ``FAILED`` or ``KILLED``). Progress
+is kept in ``unsynced/done`` after each call, so a sync interrupted in turn resumes where it
+stopped; once complete, ``unsynced/`` becomes ``synced/``. Exit status 0 when everything is
+uploaded, 1 with one line when the server is still unreachable or the folder has no journal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from vpcframe.tracking.offline import JOURNAL_DIR, JOURNAL_FILE
+from vpcframe.tracking.redact import MASK
+
+
+def _replay(client, folder: Path, record: dict) -> None:
+    from mlflow.entities import Metric, Param, RunTag
+
+    op, run_id = record["op"], record["run_id"]
+    if op == "log_batch":
+        client.log_batch(
+            run_id,
+            metrics=[Metric(m["key"], m["value"], m["timestamp"], m["step"])
+                     for m in record.get("metrics") or []],
+            params=[Param(p["key"], p["value"]) for p in record.get("params") or []],
+            tags=[RunTag(t["key"], t["value"]) for t in record.get("tags") or []])
+    elif op == "log_metric":
+        client.log_metric(run_id, record["key"], record["value"], record.get("timestamp"),
+                          record.get("step") or 0)
+    elif op == "log_param":
+        client.log_param(run_id, record["key"], record["value"])
+    elif op == "set_tag":
+        client.set_tag(run_id, record["key"], record["value"])
+    elif op == "log_artifact":
+        client.log_artifact(run_id, str(folder / record["local_path"]), record.get("artifact_path"))
+    elif op == "log_text":
+        client.log_text(run_id, record["text"], record["artifact_file"])
+    elif op == "set_terminated":
+        client.set_terminated(run_id, record["status"], record.get("end_time"))
+    else:
+        raise ValueError(f"unknown journal call {op!r}")
+
+
+def sync(job_dir: Path, tracking_uri: str | None = None) -> str:
+    """Replay ``job_dir``'s journal; return a one-line summary. Raises ``ValueError`` (no
+    journal, a masked URI without ``tracking_uri``) or the tracking error."""
+    from mlflow.tracking import MlflowClient
+
+    from vpcframe.tracking.reachability import check_tracking_uri
+
+    folder = Path(job_dir) / JOURNAL_DIR
+    journal = folder / JOURNAL_FILE
+    if not journal.is_file():
+        raise ValueError(f"{job_dir}: no {JOURNAL_DIR}/{JOURNAL_FILE} (nothing to sync)")
+    header, *records = [json.loads(line) for line in journal.read_text().splitlines() if line]
+    uri = tracking_uri or header["tracking_uri"]
+    if MASK in uri:
+        raise ValueError(f"the journal's tracking URI {uri} has masked credentials: pass "
+                         f"--tracking-uri (credentials in MLFLOW_TRACKING_USERNAME/_PASSWORD)")
+    check_tracking_uri(uri)
+    client = MlflowClient(uri)
+    done_path = folder / "done"
+    done = int(done_path.read_text()) if done_path.is_file() else 0
+    for index in range(done, len(records)):
+        _replay(client, folder, records[index])
+        done_path.write_text(str(index + 1))
+    ends = [r["status"] for r in records if r["op"] == "set_terminated"]
+    folder.replace(folder.with_name("synced"))
+    run_ids = sorted({r["run_id"] for r in records})
+    return (f"vpcframe-sync: {len(records)} records of run {', '.join(run_ids)} uploaded to "
+            f"{header['tracking_uri']}" + (f"; run ended {ends[-1]}" if ends else ""))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="vpcframe-sync",
+        description="Upload what a job kept in <job folder>/unsynced when its tracking server "
+                    "stopped answering, and end its MLflow run.")
+    parser.add_argument("job_dir", type=Path, help="the job's output folder")
+    parser.add_argument("--tracking-uri", help="the server's address (default: the job's)")
+    args = parser.parse_args(argv)
+    try:
+        print(sync(args.job_dir, args.tracking_uri))
+    except Exception as exc:  # one line: the server still down, no journal, a bad record
+        print(f"vpcframe-sync: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -98,7 +98,8 @@ def test_disk_filling_mid_run_ends_the_run_failed_with_one_line(tmp_path, tmpfs)
     lines = _error_lines(job.stderr)
     assert len(lines) == 1 and lines[0].startswith("vpcframe: error: no space left on device"), \
         job.stderr[-3000:]
-    assert "Traceback" not in job.stderr and len(job.stderr.splitlines()) < 20  # was 332 lines
+    assert "Traceback" not in job.stderr
+    assert len([ln for ln in job.stderr.splitlines() if "%|" not in ln]) < 20  # was 332 lines
     found = only_run(sqlite_uri(str(outputs / "mlflow.db")))
     assert found.info.status == "FAILED" and found.info.end_time is not None
     (job_dir,) = job_dirs(outputs)

@@ -24,10 +24,13 @@ def test_every_mlflow_credential_variable_is_masked():
     names = [name for name in dir(mlflow_env) if name.startswith("MLFLOW_")
              and secret_like.search(name)]
     assert names and set(names) <= set(CREDENTIAL_ENV_VARS), sorted(set(names) - set(CREDENTIAL_ENV_VARS))
-    env = {name: f"value-of-{name}" for name in [*CREDENTIAL_ENV_VARS, "AWS_NEW_SECRET_THING"]}
-    env.update({"MLFLOW_TRACKING_USERNAME": "alice", "HOME": "/root"})
+    env = {name: f"value-of-{name}" for name in [*CREDENTIAL_ENV_VARS, "AWS_NEW_SERVICE_TOKEN"]}
+    # Not credentials: a user name, a flag whose name mentions a key, a path.
+    env.update({"MLFLOW_TRACKING_USERNAME": "alice", "HOME": "/root",
+                "MLFLOW_GATEWAY_RESOLVE_API_KEY_FROM_ENV": "true",
+                "MLFLOW_MYSQL_SSL_KEY": "/etc/ssl/key.pem"})
     assert sorted(env_secrets(env)) == sorted(f"value-of-{n}" for n in
-                                              [*CREDENTIAL_ENV_VARS, "AWS_NEW_SECRET_THING"])
+                                              [*CREDENTIAL_ENV_VARS, "AWS_NEW_SERVICE_TOKEN"])
 
 
 def _everything_written(outputs, tmp_path, job) -> str:

@@ -45,7 +45,6 @@ def run_job(cfg: DictConfig) -> float | None:
         from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
         from vpcframe.tracking.experiment import record_experiment
         from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
-        from vpcframe.tracking.server_wait import apply_server_timeout
         from vpcframe.training import checkpoints
 
     signals.install()
@@ -59,7 +58,7 @@ def run_job(cfg: DictConfig) -> float | None:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     try:
         objective = parse_objective(cfg.tracking.objective)
-        apply_server_timeout(cfg.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
+        offline.apply_server_timeout(cfg.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
         parts = build_parts(cfg)  # every parameter checked before the run exists
         digest = config_hash(resolved)
         if cfg.tracking.skip_completed:

@@ -1,14 +1,8 @@
-"""The ``vpcframe-sync`` console script: upload what a job kept on disk when its tracking
-server died (``<job folder>/unsynced/``, :mod:`vpcframe.tracking.offline`), then end its run.
-
-    vpcframe-sync outputs/runs/2026-12-18/08-30-00-123456
-    vpcframe-sync <job folder> --tracking-uri http://mlflow.example.org   # another address
-
-The journal's calls are replayed in order (metrics with their original timestamps and steps,
-params, tags, artifacts, ``error.txt``, then the run's end, ``FAILED`` or ``KILLED``). Progress
-is kept in ``unsynced/done`` after each call, so a sync interrupted in turn resumes where it
-stopped; once complete, ``unsynced/`` becomes ``synced/``. Exit status 0 when everything is
-uploaded, 1 with one line when the server is still unreachable or the folder has no journal.
+"""``vpcframe-sync <job folder> [--tracking-uri URI]``: upload what a job kept in
+``<job folder>/unsynced/`` when its tracking server died (:mod:`vpcframe.tracking.offline`), in
+order (metrics with their timestamps and steps, params, tags, artifacts, then the run's end).
+Progress is kept in ``unsynced/done`` (an interrupted sync resumes); once complete the folder
+becomes ``synced/``. Exit 0, or 1 with one line (server still down, nothing to sync).
 """
 
 from __future__ import annotations

@@ -59,7 +59,7 @@ class TrackingConfig:
     report_group_by: List[str] = field(default_factory=lambda: ["strategy"])
     #: Seconds a job waits for a tracking server that stopped answering before it ends with
     #: one line, its remaining records kept for ``vpcframe-sync`` (``null``: MLflow's own
-    #: retries, minutes). See ``vpcframe/tracking/server_wait.py``.
+    #: retries, minutes). See ``vpcframe/tracking/offline.py``.
     server_timeout_s: Optional[float] = 60.0
 
 

@@ -1,22 +1,19 @@
-"""When the tracking server dies mid-run: stop waiting, keep what is left to log on disk.
+"""A tracking server that dies mid-run: a bounded wait, then the job's remaining records
+kept on disk for ``vpcframe-sync`` (docs/RELIABILITY.md, "A tracking server that dies mid-run").
 
-:func:`guard` wraps the MLflow client of a job whose ``tracking.uri`` is a server
-(``http(s)://``). The first call that fails because the server cannot be reached (after the
-bounded wait of :mod:`vpcframe.tracking.server_wait`) is written to the job's journal and raises
-:class:`ServerLost`, a one-line error naming the folder and ``vpcframe-sync``. From then on
-every write of the run (metrics, params, tags, artifacts, ``error.txt``, the run's end
-``FAILED`` / ``KILLED``) goes to the journal at once, without touching the network, so the job
-ends in seconds with one line. ``vpcframe-sync <job folder>`` (:mod:`vpcframe.cli.sync_cmd`)
-replays the journal once the server is back: the records, then the run's end.
-
-Journal layout: ``<job folder>/unsynced/journal.jsonl`` (a header line, then one JSON object a
-call: ``{"op": "log_batch" | "log_artifact" | "log_text" | "set_terminated", ...}``) and
-``unsynced/files/`` (copies of the artifacts).
+:func:`apply_server_timeout` bounds MLflow's HTTP retries to about ``tracking.server_timeout_s``
+(``MLFLOW_HTTP_REQUEST_MAX_RETRIES=3``, ``_BACKOFF_FACTOR=T//12`` (>= 1, sleeps of 2f + 4f),
+``_BACKOFF_JITTER=0``, ``_TIMEOUT=T/8`` (>= 2 s) per attempt). :func:`guard` wraps a job's
+client for an ``http(s)://`` store: the first call that fails to reach the server is written to
+``<job folder>/unsynced/journal.jsonl`` (artifacts copied to ``unsynced/files/``) and raises
+:class:`ServerLost` (one line); every later write of the run, its end included, goes to the
+journal at once, without network. :mod:`vpcframe.cli.sync_cmd` replays the journal.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import shutil
 import time
@@ -25,6 +22,7 @@ from typing import Any
 
 from vpcframe.tracking.reachability import TrackingUnreachableError
 from vpcframe.tracking.redact import redact_uri
+from vpcframe.validation import check_real
 
 JOURNAL_DIR = "unsynced"
 JOURNAL_FILE = "journal.jsonl"
@@ -34,6 +32,19 @@ _JOURNALED = ("log_batch", "log_metric", "log_param", "set_tag", "log_artifact",
 _NETWORK_WORDS = ("max retries exceeded", "connection refused", "connectionerror",
                   "failed to establish a new connection", "read timed out",
                   "remotedisconnected", "connection aborted", "connection reset")
+
+
+def apply_server_timeout(timeout_s: float | None) -> None:
+    """Bound MLflow's waits on a server to about ``timeout_s`` (``None``: MLflow's own);
+    ValueError naming ``tracking.server_timeout_s`` unless a number >= 1."""
+    if timeout_s is None:
+        return
+    timeout_s = check_real("tracking.server_timeout_s", timeout_s, 1.0)
+    os.environ.update({
+        "MLFLOW_HTTP_REQUEST_MAX_RETRIES": "3", "MLFLOW_HTTP_REQUEST_BACKOFF_JITTER": "0",
+        "MLFLOW_HTTP_REQUEST_BACKOFF_FACTOR": str(max(1, int(timeout_s // 12))),
+        "MLFLOW_HTTP_REQUEST_TIMEOUT": str(max(2, round(timeout_s / 8)))})
+    logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)  # no "Retrying" lines
 
 
 class ServerLost(TrackingUnreachableError):
@@ -153,4 +164,4 @@ def guard(run: Any, job_dir: Path) -> None:
 
 
 __all__ = ["GuardedClient", "JOURNAL_DIR", "JOURNAL_FILE", "Journal", "ServerLost",
-           "connection_lost", "guard"]
+           "apply_server_timeout", "connection_lost", "guard"]

@@ -41,9 +41,10 @@ CREDENTIAL_ENV_VARS = (
     "AZURE_API_KEY", "DATABRICKS_TOKEN", "DATABRICKS_CLIENT_SECRET", "DATABRICKS_PASSWORD",
     "DATABRICKS_REFRESH_TOKEN",
 )
-#: Any other variable of these prefixes whose name holds one of these words is masked too.
+#: Any other variable of these prefixes whose name ends with one of these words is masked too
+#: (ends: ``MLFLOW_GATEWAY_RESOLVE_API_KEY_FROM_ENV`` holds ``true``, not a key).
 _CREDENTIAL_ENV = re.compile(r"^(MLFLOW|AWS|AZURE|DATABRICKS|GOOGLE)_\w*"
-                             r"(PASSWORD|TOKEN|SECRET|ACCESS_KEY|API_KEY|CONNECTION_STRING)")
+                             r"(PASSWORD|TOKEN|SECRET|SECRET_KEY|ACCESS_KEY|API_KEY|CONNECTION_STRING)$")
 
 _USERINFO = re.compile(r"(?P<scheme>[A-Za-z][A-Za-z0-9+.\-]*://)(?P<userinfo>[^/@\s'\"]+)@")
 

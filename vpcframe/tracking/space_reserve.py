@@ -1,15 +1,8 @@
-"""A little disk space held back, so that a job on a full disk can still end its run.
+"""512 KiB held beside a local SQLite store, freed at a job's first disk-full error so that the
+run can still be ended and its folder marked (docs/RELIABILITY.md, "A full disk").
 
-When the disk of a local SQLite store fills during a job (writing plots, artifacts, a
-checkpoint), ending the MLflow run needs room too: SQLite writes a rollback journal, the job
-folder gets its ``FAILED`` marker. Without it the run stays ``RUNNING`` and the terminal fills
-with tracebacks. So each job holds :data:`RESERVE_BYTES` in a file beside the database
-(:func:`hold`); the first disk-full error of the job frees it (:func:`release_on_disk_full`),
-which gives the end of the run room to be written; a normal end frees it too (:func:`release`).
-
-The reserve file is ``.<database name>.reserve.<host>.<pid>``; reserves of dead processes of
-this host are removed by the next :func:`hold`. Holding is best effort: with less free space
-than the reserve, the job runs without one.
+The reserve is ``.<database name>.reserve.<host>.<pid>``; those of dead processes of this host
+are removed by the next :func:`hold`. Best effort: without room for it, a job holds none.
 """
 
 from __future__ import annotations
@@ -19,69 +12,55 @@ import os
 import socket
 from pathlib import Path
 
-#: Bytes held per job: far more than a run's end needs (a journal of a few pages, a marker).
 RESERVE_BYTES = 512 * 1024
+_held: list[Path] = []
 
-_held: dict[str, Path] = {}
 
-
-def _disk_full(exc: BaseException | None) -> bool:
-    """Whether ``exc`` (or an exception it was raised from) says the disk is full."""
-    seen = 0
-    while exc is not None and seen < 8:
-        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+def disk_full(exc: BaseException | None) -> bool:
+    """Whether ``exc`` or an exception it comes from says the disk is full."""
+    for _ in range(8):
+        if exc is None:
+            return False
+        text = str(exc).lower()
+        if getattr(exc, "errno", None) in (errno.ENOSPC, errno.EDQUOT) or "disk is full" in text \
+                or "no space left" in text:
             return True
-        if "disk is full" in str(exc).lower() or "no space left" in str(exc).lower():
-            return True
-        exc, seen = exc.__cause__ or exc.__context__, seen + 1
+        exc = exc.__cause__ or exc.__context__
     return False
 
 
-def _remove_dead(folder: Path, prefix: str, host: str) -> None:
-    for path in folder.glob(f"{prefix}{host}.*"):
-        try:
-            os.kill(int(path.name.rsplit(".", 1)[1]), 0)
-        except ProcessLookupError:
-            path.unlink(missing_ok=True)
-        except (ValueError, PermissionError):  # not ours to judge
-            pass
-
-
-def hold(database: Path | None) -> Path | None:
-    """Hold :data:`RESERVE_BYTES` beside ``database`` (a SQLite store's file; ``None``: a
-    remote store, nothing held). Returns the reserve file, or ``None`` when there is no room."""
+def hold(database: Path | None) -> None:
+    """Hold :data:`RESERVE_BYTES` beside ``database`` (``None``, a remote store: nothing)."""
     if database is None:
-        return None
-    database = Path(database)
+        return
     host = socket.gethostname().replace(".", "_") or "host"
-    prefix = f".{database.name}.reserve."
-    path = database.with_name(f"{prefix}{host}.{os.getpid()}")
+    prefix = f".{Path(database).name}.reserve.{host}."
+    for stale in Path(database).parent.glob(prefix + "*"):
+        try:
+            os.kill(int(stale.name.rsplit(".", 1)[1]), 0)
+        except ProcessLookupError:
+            stale.unlink(missing_ok=True)
+        except (ValueError, PermissionError):
+            pass
+    path = Path(database).with_name(f"{prefix}{os.getpid()}")
     try:
-        _remove_dead(database.parent, prefix, host)
         with open(path, "wb") as f:  # written, not sparse: the blocks are really taken
             f.write(bytes(RESERVE_BYTES))
-            f.flush()
             os.fsync(f.fileno())
     except OSError:
         path.unlink(missing_ok=True)
-        return None
-    _held[str(database)] = path
-    return path
+        return
+    _held.append(path)
 
 
 def release() -> bool:
-    """Free every reserve this process holds; whether there was one."""
-    freed = False
+    """Free the reserves this process holds; whether there was one."""
+    freed = bool(_held)
     while _held:
-        _, path = _held.popitem()
-        path.unlink(missing_ok=True)
-        freed = True
+        _held.pop().unlink(missing_ok=True)
     return freed
 
 
 def release_on_disk_full(exc: BaseException) -> bool:
     """Free the reserves if ``exc`` says the disk is full; whether any was freed."""
-    return _disk_full(exc) and release()
-
-
-__all__ = ["RESERVE_BYTES", "hold", "release", "release_on_disk_full"]
+    return disk_full(exc) and release()

@@ -1,19 +1,9 @@
-"""A local SQLite store that is never left half-created (docs/RELIABILITY.md, "disk full").
+"""A local SQLite store never left half-created (docs/RELIABILITY.md, "A full disk").
 
-MLflow creates a SQLite store by running ~100 schema migrations in the database file itself;
-a full disk (or a kill) in the middle leaves a file that every later run fails to open
-(``duplicate column name: last_seen_timestamp``), even once space is freed. Here:
-
-- :func:`create_sqlite_store` creates a missing store in a temporary file beside it
-  (:func:`vpcframe.storage.temporary_path`), migrates it completely, then renames it into
-  place (:func:`vpcframe.storage.publish`): the store exists whole or not at all. A full disk
-  during creation is ``OSError(ENOSPC)`` naming the database (one line, nothing left behind).
-- An existing store that MLflow cannot open is diagnosed (:func:`repair_sqlite_store`): one
-  that holds no run (left by an interrupted creation before this module existed) is moved
-  aside to ``<name>.broken-<time>`` and created anew, with one warning line; one that holds
-  runs is never touched: :class:`StoreUnusableError` names it and what to do, in one line.
-
-Call it under the store's file lock (:func:`vpcframe.tracking.store.prepare_store` does).
+:func:`create_sqlite_store` runs MLflow's migrations in a temporary file beside the store and
+renames it into place; a full disk meanwhile is ``OSError(ENOSPC)`` naming the store.
+:func:`repair_sqlite_store` handles a store MLflow cannot open. Call both under the store's
+file lock (:func:`vpcframe.tracking.store.prepare_store`).
 """
 
 from __future__ import annotations
@@ -30,6 +20,7 @@ from vpcframe import storage
 from vpcframe.config.resolvers import sqlite_uri
 from vpcframe.tracking.reachability import TrackingUnreachableError
 from vpcframe.tracking.redact import redact_uri
+from vpcframe.tracking.space_reserve import disk_full
 
 log = logging.getLogger(__name__)
 
@@ -38,63 +29,41 @@ class StoreUnusableError(TrackingUnreachableError):
     """An existing SQLite store holding runs cannot be opened (the message says what to do)."""
 
 
-def _disk_full(exc: BaseException) -> bool:
-    text = str(exc).lower()
-    return "disk is full" in text or "no space left" in text or getattr(exc, "errno", 0) in (
-        errno.ENOSPC, errno.EDQUOT)
+def _forget_engine(uri: str) -> None:
+    """Drop MLflow's cached engine of ``uri`` (its pooled connections point at that file)."""
+    from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+    engine = SqlAlchemyStore._engine_map.pop(uri, None)
+    if engine is not None:
+        engine.dispose()
 
 
-def _open(uri: str) -> None:
-    """Open (create / migrate) the store of ``uri`` once, then drop MLflow's cached engine, so
-    that nothing keeps a connection to a file about to be renamed."""
+def create_sqlite_store(database: Path) -> None:
+    """Create the missing store ``database`` whole (see the module docstring)."""
     from mlflow.store.tracking import DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH
     from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
 
-    try:
-        SqlAlchemyStore(uri, DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH)
-    finally:
-        engine = SqlAlchemyStore._engine_map.pop(uri, None)
-        if engine is not None:
-            engine.dispose()
-
-
-def _create(database: Path) -> None:
-    """Create and fully migrate the store in a temporary file, then rename it to ``database``."""
+    database = Path(database)
     storage.remove_temporaries(database.parent, database.stem)  # left by killed creators
     tmp = storage.temporary_path(database)
+    uri = sqlite_uri(str(tmp))
+    # MLflow logs each failing statement with its traceback; the error is reported here, once.
     mlflow_db_log = logging.getLogger("mlflow.store.db.utils")
     level = mlflow_db_log.level
-    # MLflow logs each failing statement with its traceback; the error is reported here, once.
     mlflow_db_log.setLevel(logging.CRITICAL)
     try:
-        _open(sqlite_uri(str(tmp)))
+        SqlAlchemyStore(uri, DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH)  # all the migrations
+        _forget_engine(uri)
         storage.publish(tmp, database)
     except (MlflowException, OSError, sqlite3.Error) as exc:
-        if _disk_full(exc):
+        if disk_full(exc):
             raise OSError(errno.ENOSPC, "No space left on device", str(database)) from exc
         raise
     finally:
         mlflow_db_log.setLevel(level)
+        _forget_engine(uri)
         for leftover in (tmp, tmp.with_name(tmp.name + "-journal")):
             leftover.unlink(missing_ok=True)
-
-
-def _run_count(database: Path) -> int | None:
-    """How many runs ``database`` holds (``None``: no ``runs`` table), read-only."""
-    with sqlite3.connect(f"{database.as_uri()}?mode=ro", uri=True) as conn:
-        try:
-            return int(conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
-        except sqlite3.OperationalError:
-            return None
-
-
-def create_sqlite_store(database: Path) -> None:
-    """Create the missing store ``database`` whole (see the module docstring).
-
-    Raises:
-        OSError: ``ENOSPC`` naming ``database`` when the disk fills meanwhile (nothing is left).
-    """
-    _create(Path(database))
 
 
 def repair_sqlite_store(database: Path, tracking_uri: str, error: BaseException) -> None:
@@ -104,12 +73,8 @@ def repair_sqlite_store(database: Path, tracking_uri: str, error: BaseException)
     Raises:
         StoreUnusableError: the store holds runs (it is left untouched).
     """
-    from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
-
-    engine = SqlAlchemyStore._engine_map.pop(tracking_uri, None)  # pooled on the broken file
-    if engine is not None:
-        engine.dispose()
-    if _disk_full(error):
+    _forget_engine(tracking_uri)
+    if disk_full(error):
         raise OSError(errno.ENOSPC, "No space left on device", str(database)) from error
     text = str(error).lower()
     if "locked" in text or "busy" in text:  # in use, not broken
@@ -117,9 +82,10 @@ def repair_sqlite_store(database: Path, tracking_uri: str, error: BaseException)
     database = Path(database)
     reason = " ".join(str(error).split("\n", 1)[0].split())[:200]
     try:
-        runs = _run_count(database)
-    except sqlite3.Error:
-        runs = None
+        with sqlite3.connect(f"{database.as_uri()}?mode=ro", uri=True) as conn:
+            runs = int(conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+    except sqlite3.Error:  # no runs table: nothing to keep
+        runs = 0
     if runs:
         raise StoreUnusableError(
             f"tracking.uri={redact_uri(tracking_uri)}: the MLflow store {database} holds "
@@ -130,7 +96,7 @@ def repair_sqlite_store(database: Path, tracking_uri: str, error: BaseException)
     database.replace(aside)
     log.warning("MLflow store %s was left half-created (%s) and holds no run: kept as %s, "
                 "created anew", database, reason, aside.name)
-    _create(database)
+    create_sqlite_store(database)
 
 
 __all__ = ["StoreUnusableError", "create_sqlite_store", "repair_sqlite_store"]

@@ -17,31 +17,17 @@ from vpcframe.tracking.redact import MASK
 
 
 def _replay(client, folder: Path, record: dict) -> None:
+    """Make the call ``record`` holds (see :class:`vpcframe.tracking.offline.Journal`)."""
     from mlflow.entities import Metric, Param, RunTag
 
-    op, run_id = record["op"], record["run_id"]
+    op, args = record.pop("op"), record
     if op == "log_batch":
-        client.log_batch(
-            run_id,
-            metrics=[Metric(m["key"], m["value"], m["timestamp"], m["step"])
-                     for m in record.get("metrics") or []],
-            params=[Param(p["key"], p["value"]) for p in record.get("params") or []],
-            tags=[RunTag(t["key"], t["value"]) for t in record.get("tags") or []])
-    elif op == "log_metric":
-        client.log_metric(run_id, record["key"], record["value"], record.get("timestamp"),
-                          record.get("step") or 0)
-    elif op == "log_param":
-        client.log_param(run_id, record["key"], record["value"])
-    elif op == "set_tag":
-        client.set_tag(run_id, record["key"], record["value"])
+        args["metrics"] = [Metric(**m) for m in args.get("metrics") or []]
+        args["params"] = [Param(**p) for p in args.get("params") or []]
+        args["tags"] = [RunTag(**t) for t in args.get("tags") or []]
     elif op == "log_artifact":
-        client.log_artifact(run_id, str(folder / record["local_path"]), record.get("artifact_path"))
-    elif op == "log_text":
-        client.log_text(run_id, record["text"], record["artifact_file"])
-    elif op == "set_terminated":
-        client.set_terminated(run_id, record["status"], record.get("end_time"))
-    else:
-        raise ValueError(f"unknown journal call {op!r}")
+        args["local_path"] = str(folder / args["local_path"])
+    getattr(client, op)(**args)
 
 
 def sync(job_dir: Path, tracking_uri: str | None = None) -> str:
@@ -65,7 +51,7 @@ def sync(job_dir: Path, tracking_uri: str | None = None) -> str:
     done_path = folder / "done"
     done = int(done_path.read_text()) if done_path.is_file() else 0
     for index in range(done, len(records)):
-        _replay(client, folder, records[index])
+        _replay(client, folder, dict(records[index]))
         done_path.write_text(str(index + 1))
     ends = [r["status"] for r in records if r["op"] == "set_terminated"]
     folder.replace(folder.with_name("synced"))

@@ -27,8 +27,7 @@ from vpcframe.validation import check_real
 JOURNAL_DIR = "unsynced"
 JOURNAL_FILE = "journal.jsonl"
 #: The calls kept in the journal (any other call while the server is lost raises ServerLost).
-_JOURNALED = ("log_batch", "log_metric", "log_param", "set_tag", "log_artifact", "log_text",
-              "set_terminated")
+_JOURNALED = ("log_batch", "log_artifact", "log_text", "set_terminated")
 _NETWORK_WORDS = ("max retries exceeded", "connection refused", "connectionerror",
                   "failed to establish a new connection", "read timed out",
                   "remotedisconnected", "connection aborted", "connection reset")
@@ -99,16 +98,12 @@ class Journal:
     def record(self, op: str, args: tuple, kwargs: dict[str, Any]) -> None:
         """Append one call (artifacts are copied into ``files/``)."""
         names = {"log_batch": ("run_id", "metrics", "params", "tags"),
-                 "log_metric": ("run_id", "key", "value", "timestamp", "step"),
-                 "log_param": ("run_id", "key", "value"), "set_tag": ("run_id", "key", "value"),
                  "log_artifact": ("run_id", "local_path", "artifact_path"),
                  "log_text": ("run_id", "text", "artifact_file"),
                  "set_terminated": ("run_id", "status", "end_time")}[op]
         record = {"op": op, **dict(zip(names, args)), **kwargs}
         if op == "set_terminated" and record.get("end_time") is None:
             record["end_time"] = int(time.time() * 1000)
-        if op in ("log_batch", "log_metric") and record.get("timestamp", 0) is None:
-            record["timestamp"] = int(time.time() * 1000)
         if op == "log_artifact":
             source = Path(record["local_path"])
             copy = self.folder / "files" / f"{time.time_ns()}-{source.name}"

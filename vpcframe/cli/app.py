@@ -42,6 +42,7 @@ def run_job(cfg: DictConfig) -> float | None:
     # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
     with interpreter.long_lived_imports():
         from vpcframe.pipeline import build_parts, run_experiment
+        from vpcframe.tracking import offline
         from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
         from vpcframe.tracking.experiment import record_experiment
         from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
@@ -58,6 +59,7 @@ def run_job(cfg: DictConfig) -> float | None:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     try:
         objective = parse_objective(cfg.tracking.objective)
+        offline.apply_server_timeout(cfg.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
         parts = build_parts(cfg)  # every parameter checked before the run exists
         digest = config_hash(resolved)
         if cfg.tracking.skip_completed:
@@ -70,12 +72,14 @@ def run_job(cfg: DictConfig) -> float | None:
             run = start_job_run(
                 tracking_uri=str(cfg.tracking.uri),
                 experiment=str(cfg.tracking.experiment),
-                run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
+                # redacted: a name may pull a secret in (${oc.env:MLFLOW_TRACKING_PASSWORD})
+                run_name=redactor(cfg.tracking.run_name or job_run_name(resolved, hydra_cfg)),
                 tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
                       CONFIG_HASH_TAG: digest},
                 parent_run_id=parent_run_id_from_env(),
                 artifact_location=cfg.tracking.artifact_location,
             )
+            offline.guard(run, job_dir)  # reliab-b #27.3: a lost server → journal, one line
     except Exception as exc:
         outcome.mark_job_dir(job_dir, exc, redactor)
         if outcome.is_user_error(exc):

@@ -86,11 +86,10 @@ class MlflowSweepCallback(Callback):
         headline metrics per group, the files under ``report/``; the plots with
         ``tracking.report_at_end``); a sweep without any finished run gets a warning instead."""
         from vpcframe.report.build import build_report
-        from vpcframe.report.runs import ReportError
 
         try:
             report = build_report(_report_options(config, run_id))
-        except ReportError as exc:
+        except Exception as exc:  # noqa: BLE001 - no finished run, or a lost store: the parent still ends
             log.warning("no sweep report: %s", exc)
             return
         if config.tracking.get("report_at_end"):

@@ -16,7 +16,8 @@ Labels                  :func:`group_labels`, :func:`relabel_first_appearance`
 Intervals, headings     :func:`cue_values`, :func:`equal_intervals` (``vpcframe/strategies/cues.py``),
                         :func:`heading_bins`, :func:`n_heading_bins` (``vpcframe/strategies/headings.py``),
                         :func:`heading_difference_deg`, :func:`wrap_angle` (``vpcframe/geometry.py``)
-Test kit                :mod:`vpcframe.testing` (``check_strategy``, ``make_poses``, ...)
+In-process plugins      :func:`register` (``vpcframe/plugins/in_process.py``)
+Test kit                :mod:`vpcframe.testing` (``check_strategy``, ``check_entry_point``, ...)
 ======================  ==========================================================================
 
 Versioning: :data:`PLUGIN_API_VERSION` is an integer raised only when something above changes in
@@ -28,11 +29,8 @@ A plugin that declares nothing is loaded (and gets no such protection).
 
 from __future__ import annotations
 
-#: Version of the plugin API described above (see the module docstring for the policy).
-PLUGIN_API_VERSION = 1
-
-from vpcframe.geometry import heading_difference_deg, wrap_angle  # noqa: E402
-from vpcframe.plugins.contracts import (  # noqa: E402
+from vpcframe.geometry import heading_difference_deg, wrap_angle
+from vpcframe.plugins.contracts import (
     Dataset,
     DatasetConfig,
     EvalContext,
@@ -46,12 +44,14 @@ from vpcframe.plugins.contracts import (  # noqa: E402
     StrategyConfig,
     check_labels,
 )
-from vpcframe.strategies.base import require_at_most_images  # noqa: E402
-from vpcframe.strategies.cues import cue_values, equal_intervals  # noqa: E402
-from vpcframe.strategies.headings import heading_bins, n_heading_bins  # noqa: E402
-from vpcframe.strategies.labels import group_labels, relabel_first_appearance  # noqa: E402
-from vpcframe.types import Poses, Session, SessionPair  # noqa: E402
-from vpcframe.validation import (  # noqa: E402
+from vpcframe.plugins.in_process import register
+from vpcframe.plugins.version import PLUGIN_API_VERSION
+from vpcframe.strategies.base import require_at_most_images
+from vpcframe.strategies.cues import cue_values, equal_intervals
+from vpcframe.strategies.headings import heading_bins, n_heading_bins
+from vpcframe.strategies.labels import group_labels, relabel_first_appearance
+from vpcframe.types import Poses, Session, SessionPair
+from vpcframe.validation import (
     check_bool,
     check_choice,
     check_int,
@@ -60,7 +60,7 @@ from vpcframe.validation import (  # noqa: E402
 )
 
 __all__ = [
-    "PLUGIN_API_VERSION",
+    "PLUGIN_API_VERSION", "register",
     "Dataset", "DatasetConfig", "EvalContext", "Extractor", "ExtractorConfig", "Metric",
     "MetricConfig", "MetricDisplay", "PluginConfig", "Strategy", "StrategyConfig", "check_labels",
     "Poses", "Session", "SessionPair",

@@ -15,7 +15,7 @@ import pytest
 from hydra import compose, initialize_config_module
 
 from tests.plugin_sources import strategy_module
-from vpcframe.config.check import check_overrides, check_plugin_sections
+from vpcframe.config.plugin_overrides import check_overrides, check_plugin_sections
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.calls import PluginCallError, PluginValueError
 from vpcframe.plugins.keys import UnknownPluginKeyError

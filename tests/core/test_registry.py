@@ -14,7 +14,9 @@ from tests.plugin_sources import strategy_module
 from vpcframe.plugins.contracts import Strategy
 from vpcframe.plugins.registry import (
     KINDS,
+    PluginClashError,
     PluginLoadError,
+    PluginRegistry,
     UnknownPluginError,
     get_registry,
 )
@@ -104,8 +106,20 @@ def test_two_distributions_claiming_one_name_is_an_error(plugin_dist):
                 {"clash_a": THIRD_PARTY_STRATEGY})
     plugin_dist("claim-b", "1.0", {"vpcframe.strategies": {"clash": "clash_b:EveryOther"}},
                 {"clash_b": THIRD_PARTY_STRATEGY})
-    with pytest.raises(PluginLoadError, match="several distributions register this name"):
+    with pytest.raises(PluginClashError) as caught:
         get_registry().load("strategy", "clash")
+    message = str(caught.value)
+    assert "claim-a==1.0 (clash_a:EveryOther)" in message and "claim-b==1.0" in message
+    assert "strategy=clash@claim-a" in message and "strategy=clash@claim-b" in message
+    assert "VPCFRAME_DISABLE_PLUGINS=claim-a" in message
+    registry = get_registry()
+    assert {"clash@claim-a", "clash@claim-b"} <= set(registry.names("strategy"))
+    assert "clash" not in registry.names("strategy")
+    assert registry.load("strategy", "clash@claim_A").__module__ == "clash_a"  # pip's name rules
+    assert registry.create("strategy", {"name": "clash@claim-b"}).config.name == "clash@claim-b"
+    without_b = PluginRegistry(disabled=["Claim_B"])
+    assert without_b.load("strategy", "clash").__module__ == "clash_a"
+    assert "clash" in without_b.names("strategy")
 
 
 def test_vpcframe_plugins_lists_every_plugin_one_line_each(plugin_dist):

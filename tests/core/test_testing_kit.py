@@ -29,12 +29,18 @@ STRATEGIES = {
     "grid_heading": {"M": 10.0}, "adaptive_cells": {"img_max": 20, "img_min": 3},
     "appearance_graph": {"K": 4, "n_neighbors": 4, "pca_dim": 4},
 }
+#: Inputs a built-in refuses in partition (data-dependent: grid_heading's min_images needs the cells).
+REFUSES = {"grid_heading": ("single", "pair")}
 
 
 def test_fixtures_cover_stops_reversals_and_single_images():
     assert len(make_poses(kind="single")) == 1 and len(make_poses(kind="pair")) == 2
     stops = make_poses(60, "stops")
     assert (np.diff(stops.travelled_distance()) < 0.2).sum() >= 6  # standing still, time running
+    steps = np.linalg.norm(np.diff(stops.xy, axis=0), axis=1)
+    assert steps.max() < 1.5 + 0.5, f"a {steps.max():.1f} m jump: the robot teleports after a stop"
+    assert np.allclose(stops.travelled_distance()[-1], make_poses(60 - 18, "loop").travelled_distance()[-1],
+                       rtol=0.1)  # it drives the whole loop, only later
     assert np.all(np.diff(stops.utime) > 0)
     back = make_poses(40, "reversal")
     assert set(np.round(back.yaw, 6)) == {0.0, round(np.pi, 6)}
@@ -51,7 +57,8 @@ def test_fixtures_cover_stops_reversals_and_single_images():
 @pytest.mark.parametrize("name", sorted(STRATEGIES))
 def test_builtin_strategies_pass_check_strategy(name):
     cls = get_registry(refresh=True).load("strategy", name)
-    cases = check_strategy(cls, name, seeds=(0,), n_images=48, **STRATEGIES[name])
+    cases = check_strategy(cls, name, seeds=(0,), n_images=48, may_refuse=REFUSES.get(name, ()),
+                           **STRATEGIES[name])
     assert cases >= len(TRAJECTORIES)
 
 
@@ -144,6 +151,29 @@ def test_broken_strategies_fail_check_strategy_with_clear_messages():
     with pytest.raises(AssertionError, match=r"on the 'single' trajectory \(N=1\), seed 0: partition raised "
                                              r"ZeroDivisionError"):
         check_strategy(Impatient)
+
+
+class Refusing(Strategy):
+    """Refuses a robot that never moves, in partition (not in check_inputs)."""
+
+    config_class = GapConfig
+
+    def partition(self, poses, features, seed):
+        if len(poses) > 2 and np.ptp(poses.xy) == 0:
+            raise ValueError("strategy.K: the robot never moves")
+        return np.zeros(len(poses), np.int64)
+
+
+def test_a_refusal_in_partition_fails_unless_declared():
+    with pytest.raises(AssertionError, match=r"on the 'standing' trajectory \(N=90\), seed 0: partition "
+                                             r"raised ValueError\('strategy.K: the robot never moves'\); "
+                                             r"refuse such inputs in check_inputs, or declare it with "
+                                             r"may_refuse=\('standing',\)"):
+        check_strategy(Refusing)
+    declared = check_strategy(Refusing, may_refuse=("standing",), seeds=(0,))
+    assert declared == 3 * (len(TRAJECTORIES) - 1)  # K=3, 6, 1 on every other trajectory
+    with pytest.raises(AssertionError, match=r"may_refuse: \['flying'\] are not trajectories"):
+        check_strategy(Refusing, may_refuse=("flying",))
 
 
 def test_nondeterministic_strategy_fails():

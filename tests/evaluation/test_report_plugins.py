@@ -33,8 +33,8 @@ def store(tmp_path, plugin_dist):
     rng = np.random.default_rng(1)
     for n_headings in (10, 2):  # 10 first: sorted as numbers, "2" < "10"
         for seed in (0, 1):
-            run = client.create_run(exp, run_name=f"travel_heading K=10 n_headings={n_headings} seed={seed}")
-            params = {"strategy.name": "travel_heading", "strategy.K": "10",
+            run = client.create_run(exp, run_name=f"course_sectors K=10 n_headings={n_headings} seed={seed}")
+            params = {"strategy.name": "course_sectors", "strategy.K": "10",
                       "strategy.n_headings": str(n_headings), "seed": str(seed),
                       "extractor.name": "colorhist", "dataset.name": "synthetic",
                       "metrics.sr_top3.name": "sr_top3", "metrics.sr.name": "sr",

@@ -18,8 +18,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from vpcframe.cli import interpreter, outcome, signals
-from vpcframe.config.check import check_argv
 from vpcframe.config.digest import config_hash
+from vpcframe.config.plugin_overrides import apply_plugin_switches, check_argv
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking import names
@@ -56,7 +56,7 @@ def run_job(cfg: DictConfig) -> float | None:
     redactor.rewrite_file(job_dir.parent / "multirun.yaml")  # a sweep's copy of the overrides
     resolved = OmegaConf.to_container(cfg, resolve=True)
     try:
-        objective = parse_objective(cfg.tracking.objective)
+        objective = parse_objective(cfg.tracking.objective, cfg.metrics)  # direction: #24
         parts = build_parts(cfg)  # every parameter checked before the run exists
         digest = config_hash(resolved)
         if cfg.tracking.skip_completed:
@@ -136,6 +136,7 @@ def main() -> None:
 
         sys.exit(new_plugin_main(sys.argv[2:]))
     install_redaction(secrets_of_command_line(sys.argv[1:], os.environ))
+    apply_plugin_switches(sys.argv[1:])  # plugins.disable=[...] before any plugin is listed
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)

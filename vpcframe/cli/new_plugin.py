@@ -1,6 +1,6 @@
-"""``vpcframe new-plugin NAME --kind KIND`` (also ``vpcframe-new-plugin``): write a working
-plugin distribution (pyproject with the entry point, the plugin with its config dataclass,
-contract tests, README) to start from."""
+"""``vpcframe new-plugin NAME --kind KIND[,KIND...]`` (also ``vpcframe-new-plugin``): write a
+working plugin distribution (pyproject with an entry point per kind, each plugin with its config
+dataclass, contract tests, README) to start from."""
 
 from __future__ import annotations
 
@@ -16,10 +16,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="vpcframe new-plugin",
         description="Write a new vpcframe plugin distribution vpcframe-NAME: pyproject.toml with "
-                    "the entry point, src/vpcframe_NAME/<kind>.py, tests/ (vpcframe.testing), README.",
+                    "an entry point per kind, src/vpcframe_NAME/<kind>.py for each, tests/ "
+                    "(vpcframe.testing), README.",
     )
-    parser.add_argument("name", metavar="NAME", help="entry-point name, e.g. travel_heading")
-    parser.add_argument("--kind", required=True, choices=sorted(KIND_TEMPLATES), help="plugin kind")
+    parser.add_argument("name", metavar="NAME", help="entry-point name, e.g. route_sectors")
+    parser.add_argument("--kind", required=True, metavar="KIND[,KIND...]",
+                        help=f"plugin kind(s), comma-separated: {', '.join(KIND_TEMPLATES)} "
+                             "(e.g. strategy,metric: one package with both)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help="folder to create (default: ./vpcframe-NAME)")
     args = parser.parse_args(argv)

@@ -5,6 +5,7 @@ Examples::
     vpcframe-report                                  # every finished run of experiment vpcframe
     vpcframe-report --parent-run 3f2c...             # the runs of one sweep, logged to it
     vpcframe-report --group-by strategy --out results/table1
+    vpcframe-report paths.outputs=/data/runs         # the store of `vpcframe paths.outputs=...`
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 from vpcframe.report.build import ReportOptions, build_report
 from vpcframe.report.columns import GROUP_KEYS
 from vpcframe.report.runs import ReportError
+from vpcframe.tracking.run_location import run_location
 
 
 def _comma_list(text: str) -> list[str]:
@@ -32,9 +34,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--tracking-uri", default=None,
-        help="MLflow tracking URI (default: $MLFLOW_TRACKING_URI, else "
-             "sqlite:///<cwd>/outputs/mlflow.db)",
+        help="MLflow tracking URI (default: the one a `vpcframe` run with the same overrides "
+             "uses: $MLFLOW_TRACKING_URI, else <paths.outputs>/mlflow.db)",
     )
+    # plugins team (#24): the store is found as a run finds it (vpcframe/tracking/run_location.py).
+    parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                        help="paths.outputs=..., tracking.uri=..., tracking.experiment=...: "
+                             "the run overrides that place the store, resolved as vpcframe does")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--experiment", default="vpcframe",
                         help="experiment name (default: %(default)s)")
@@ -60,9 +66,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        # Without overrides the default below is already the run's (cwd/outputs, $MLFLOW_...).
+        where = run_location(args.overrides) if args.overrides else None
+        experiment = where.experiment if where and any(
+            o.startswith("tracking.experiment=") for o in args.overrides) else args.experiment
+        out = args.out or (where.outputs / "report" / (args.parent_run or experiment)
+                           if where else None)
         options = ReportOptions(
-            tracking_uri=args.tracking_uri, experiment=args.experiment,
-            parent_run=args.parent_run, group_by=args.group_by, out_dir=args.out,
+            tracking_uri=args.tracking_uri or (where.tracking_uri if where else None),
+            experiment=experiment,
+            parent_run=args.parent_run, group_by=args.group_by, out_dir=out,
             plots=not args.no_plots, log_to_parent=not args.no_log,
         )
     except ValueError as exc:

@@ -50,7 +50,7 @@ class TrackingConfig:
     #: See ``vpcframe/tracking/completed.py`` for what the config comparison leaves out.
     skip_completed: bool = False
     #: The value a job returns to a Hydra sweeper (always maximised): a logged metric key,
-    #: ``-`` in front to negate it, e.g. ``-test/loc_median_m``.
+    #: negated when its metric declares lower is better (``test/loss``); ``-`` in front negates.
     objective: str = "test/sr_top5"
     #: At the end of a multirun, make ``vpcframe-report``'s table of the sweep's runs and log it
     #: to the sweep's parent run under ``report/`` (files also in ``<sweep dir>/report``).
@@ -224,6 +224,15 @@ class DiscoveryConfig:
 
 
 @dataclass
+class PluginsConfig:
+    """Plugin selection (docs/PLUGINS.md). ``disable``: distributions whose plugins are switched
+    off, as ``$VPCFRAME_DISABLE_PLUGINS`` does; read from the command line before Hydra composes
+    (``vpcframe/config/plugin_overrides.py``), so set it there, not in a yaml."""
+
+    disable: List[str] = field(default_factory=list)
+
+
+@dataclass
 class RootConfig:
     """The whole composed config (``vpcframe --cfg job`` prints it)."""
 
@@ -238,6 +247,7 @@ class RootConfig:
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     plots: PlotsConfig = field(default_factory=PlotsConfig)
     discovery: DiscoveryConfig = field(default_factory=DiscoveryConfig)
+    plugins: PluginsConfig = field(default_factory=PluginsConfig)  # plugins team's hook (#24)
     # Plugin sections: their schema is the plugin's own dataclass, chosen by the config group.
     dataset: Any = None
     strategy: Any = None

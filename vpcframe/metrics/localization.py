@@ -102,8 +102,8 @@ class LocalizationError(Metric):
             return None
         best = f"best of {match[1]} " if match[1] else ""
         if match[2] == "median_m":
-            return MetricDisplay(f"loc. {best}median", "metres", 1)
-        return MetricDisplay(f"loc. {best}≤ {match[3]} m", "share", 1)
+            return MetricDisplay(f"loc. {best}median", "metres", 1, better="lower")
+        return MetricDisplay(f"loc. {best}≤ {match[3]} m", "share", 1, better="higher")
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         thresholds = list(self.config.thresholds_m)

@@ -49,7 +49,9 @@ class CrossEntropy(Metric):
 
     @classmethod
     def display(cls, key: str) -> MetricDisplay | None:
-        return MetricDisplay("Loss", "value", 2, "test cross-entropy [nats]") if key == "loss" else None
+        if key != "loss":
+            return None
+        return MetricDisplay("Loss", "value", 2, "test cross-entropy [nats]", better="lower")
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         check_context(ctx)

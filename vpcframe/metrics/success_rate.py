@@ -71,7 +71,8 @@ class _TopKRate(Metric):
     @classmethod
     def display(cls, key: str) -> MetricDisplay | None:
         match = re.fullmatch(rf"{cls.prefix}_top(\d+)", key)
-        return MetricDisplay(f"top-{match[1]} {cls.prefix.upper()}", "share", cls.digits) if match else None
+        return (MetricDisplay(f"top-{match[1]} {cls.prefix.upper()}", "share", cls.digits, better="higher")
+                if match else None)
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         valid = ctx.valid

@@ -10,8 +10,9 @@ config's ``__post_init__`` (the registry builds the dataclass once, with the fin
 the parameter, before any expensive work happens; ``__init__`` is for what needs more than the
 values (a file that must exist, say).
 
-A plugin class may set ``plugin_api_version`` (an int) to the :data:`vpcframe.api.PLUGIN_API_VERSION`
-it was written for; the registry then refuses to load it under another API version.
+A plugin class may set ``plugin_api_version`` (an int) to the
+:data:`~vpcframe.plugins.version.PLUGIN_API_VERSION` it was written for; the registry then
+refuses to load it under another API version.
 """
 
 from __future__ import annotations
@@ -250,14 +251,19 @@ class MetricDisplay:
             ``"metres"`` (written with `` m``) or ``"value"`` (a plain number).
         digits: decimals written (of the percentage for shares).
         label: axis label of its plots (default: the title).
+        better: ``"higher"`` or ``"lower"`` (which way the value improves), or ``""`` (neither:
+            a count, say). The report marks the best value of the column; ``tracking.objective``
+            set to this key is negated when lower is better, so sweepers always maximise.
     """
 
     title: str
     unit: str = "value"
     digits: int = 2
     label: str = ""
+    better: str = ""
 
     UNITS: ClassVar[tuple[str, ...]] = ("share", "count", "metres", "value")
+    DIRECTIONS: ClassVar[tuple[str, ...]] = ("higher", "lower", "")
 
     def __post_init__(self) -> None:
         if self.unit not in self.UNITS:
@@ -265,6 +271,9 @@ class MetricDisplay:
                              f"got {self.unit!r}")
         if isinstance(self.digits, bool) or not isinstance(self.digits, int) or self.digits < 0:
             raise ValueError(f"MetricDisplay.digits must be an integer >= 0, got {self.digits!r}")
+        if self.better not in self.DIRECTIONS:
+            raise ValueError(f"MetricDisplay.better must be 'higher', 'lower' or '', "
+                             f"got {self.better!r}")
 
 
 class Metric(ABC):

@@ -2,7 +2,7 @@
 error naming the plugin, its distribution, the valid keys and the closest ones.
 
 Used twice: by :func:`vpcframe.plugins.registry.to_plugin_config` (so no code path can drop a
-key silently) and by :mod:`vpcframe.config.check` on the command-line overrides, before Hydra
+key silently) and by :mod:`vpcframe.config.plugin_overrides` on the command-line overrides, before Hydra
 composes (so ``+strategy.n_heading=3`` and ``strategy.n_heading=3`` fail the same way).
 """
 

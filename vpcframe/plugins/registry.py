@@ -2,13 +2,19 @@
 
 Plugins are found with :func:`importlib.metadata.entry_points` in four groups and loaded lazily,
 by name, on first use. The built-in plugins are registered through vpcframe's own
-``[project.entry-points]``, exactly like a third-party distribution's: there is no other way in.
+``[project.entry-points]``, exactly like a third-party distribution's. Plugins registered
+in-process (:func:`vpcframe.plugins.in_process.register`, ``vpcframe.api.register``) join them.
 
-Failure modes are reported, never swallowed:
+Failure modes are reported, never swallowed (messages in :mod:`vpcframe.plugins.errors`):
 
-* an unknown name raises :class:`UnknownPluginError`, listing the names available for the kind;
+* an unknown name raises :class:`UnknownPluginError`, listing the names available for the kind
+  and the close ones;
+* a name registered by several enabled distributions (a built-in's name taken by a third party
+  included) is a clash: every registration is listed, the plain name raises
+  :class:`PluginClashError`, and ``NAME@DIST`` selects one side (``vpcframe/plugins/switches.py``);
+* the distributions named in ``$VPCFRAME_DISABLE_PLUGINS`` are left out entirely;
 * a plugin whose import fails (or that is not a valid plugin, or that declares another
-  ``plugin_api_version`` than :data:`vpcframe.api.PLUGIN_API_VERSION`) raises
+  ``plugin_api_version`` than :data:`~vpcframe.plugins.version.PLUGIN_API_VERSION`) raises
   :class:`PluginLoadError` naming its distribution, version, entry point and the exception;
   other plugins are unaffected;
 * each entry point is judged on its own, whatever was loaded before: the modules a failed
@@ -24,12 +30,29 @@ import functools
 import importlib.metadata as metadata
 import sys
 import traceback
+import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-from vpcframe.api import PLUGIN_API_VERSION
+from vpcframe.plugins import in_process
 from vpcframe.plugins.contracts import PLUGIN_BASES, PluginConfig
+from vpcframe.plugins.errors import (  # noqa: F401  (re-exported: their historical home)
+    PluginClashError,
+    PluginError,
+    PluginInfo,
+    PluginLoadError,
+    UnknownPluginError,
+)
 from vpcframe.plugins.keys import check_keys
+from vpcframe.plugins.switches import (
+    IN_PROCESS_DIST,
+    disabled_distributions,
+    normalize_dist,
+    split_selector,
+)
+from vpcframe.plugins.version import PLUGIN_API_VERSION
 
 
 @dataclass(frozen=True)
@@ -47,57 +70,6 @@ KINDS: dict[str, PluginKind] = {
     "extractor": PluginKind("extractor", "vpcframe.extractors", "extractor"),
     "metric": PluginKind("metric", "vpcframe.metrics", "metrics"),
 }
-
-
-class PluginError(Exception):
-    """Base of the registry's errors."""
-
-
-class UnknownPluginError(PluginError, KeyError):
-    """No plugin of that kind has that name."""
-
-    def __init__(self, kind: str, name: str, available: list[str]) -> None:
-        self.kind, self.name, self.available = kind, name, available
-        names = ", ".join(available) if available else "(none installed)"
-        group = KINDS[kind].entry_point_group if kind in KINDS else "?"
-        super().__init__(
-            f"unknown {kind} plugin {name!r}; available {kind} plugins: {names} "
-            f"(entry-point group {group!r})"
-        )
-
-    def __str__(self) -> str:  # KeyError would repr() the message
-        return str(self.args[0])
-
-
-class PluginLoadError(PluginError):
-    """A registered plugin could not be imported or is not a valid plugin of its kind."""
-
-    def __init__(self, info: "PluginInfo") -> None:
-        self.info = info
-        super().__init__(
-            f"{info.kind} plugin {info.name!r} from distribution {info.distribution} "
-            f"(entry point {info.value!r}) is broken: {info.error}"
-        )
-
-
-@dataclass(frozen=True)
-class PluginInfo:
-    """What the registry knows of one plugin. ``error`` is ``None`` for a working plugin."""
-
-    kind: str
-    name: str
-    value: str
-    dist_name: str
-    dist_version: str
-    error: str | None = None
-
-    @property
-    def distribution(self) -> str:
-        return f"{self.dist_name}=={self.dist_version}"
-
-    @property
-    def ok(self) -> bool:
-        return self.error is None
 
 
 def _dist_of(ep: metadata.EntryPoint) -> tuple[str, str]:
@@ -150,90 +122,150 @@ def _load_isolated(ep: metadata.EntryPoint) -> Any:
         raise
 
 
-class PluginRegistry:
-    """Lazy view of the installed plugins. Cheap to create; imports a plugin only when asked."""
+@dataclass(frozen=True)
+class _Registration:
+    """One (kind, name) registration: an entry point, or a class registered in-process."""
 
-    def __init__(self) -> None:
-        self._entry_points: dict[str, dict[str, metadata.EntryPoint]] | None = None
-        self._conflicts: dict[tuple[str, str], list[str]] = {}
-        self._loaded: dict[tuple[str, str], type] = {}
-        self._errors: dict[tuple[str, str], PluginInfo] = {}
+    name: str
+    value: str
+    dist_name: str
+    dist_version: str
+    ep: metadata.EntryPoint | None = None
+    obj: type | None = None
+
+    def info(self, kind: str, **extra: Any) -> PluginInfo:
+        return PluginInfo(kind, self.name, self.value, self.dist_name, self.dist_version, **extra)
+
+
+def _registration_of(ep: metadata.EntryPoint) -> _Registration:
+    dist_name, dist_version = _dist_of(ep)
+    return _Registration(ep.name, ep.value, dist_name, dist_version, ep=ep)
+
+
+class PluginRegistry:
+    """Lazy view of the installed plugins. Cheap to create; imports a plugin only when asked.
+
+    ``disabled``: distribution names to leave out (default: ``$VPCFRAME_DISABLE_PLUGINS``).
+    Names are the plain entry-point names, or ``NAME@DIST`` to pick one side of a clash.
+    """
+
+    def __init__(self, disabled: Iterable[str] | None = None) -> None:
+        self.disabled = (disabled_distributions() if disabled is None
+                         else frozenset(normalize_dist(d) for d in disabled))
+        self._all: dict[str, dict[str, list[_Registration]]] | None = None
+        self._generation = -1
+        self._loaded: dict[tuple[str, ...], type] = {}
+        self._errors: dict[tuple[str, ...], PluginInfo] = {}
 
     # -- discovery --------------------------------------------------------------------------
-    def _scan(self) -> dict[str, dict[str, metadata.EntryPoint]]:
-        if self._entry_points is None:
-            found: dict[str, dict[str, metadata.EntryPoint]] = {}
+    def _scan(self) -> dict[str, dict[str, list[_Registration]]]:
+        """Every registration, by kind and name, disabled ones included (distinct targets
+        only: one distribution seen twice on ``sys.path`` is one registration)."""
+        if self._all is None or self._generation != in_process.generation():
+            self._generation = in_process.generation()
+            found: dict[str, dict[str, list[_Registration]]] = {}
             for kind, spec in KINDS.items():
-                by_name: dict[str, metadata.EntryPoint] = {}
-                for ep in metadata.entry_points(group=spec.entry_point_group):
-                    previous = by_name.get(ep.name)
-                    if previous is not None and previous.value != ep.value:
-                        self._conflicts.setdefault((kind, ep.name), [_fmt_ep(previous)]).append(
-                            _fmt_ep(ep)
-                        )
-                        continue
-                    by_name.setdefault(ep.name, ep)
+                by_name: dict[str, list[_Registration]] = {}
+                regs = [_registration_of(ep) for ep in metadata.entry_points(group=spec.entry_point_group)]
+                regs += [_Registration(name, f"{obj.__module__}:{obj.__qualname__}", IN_PROCESS_DIST, "",
+                                       obj=obj) for name, obj in in_process.registered(kind).items()]
+                for reg in regs:
+                    same = by_name.setdefault(reg.name, [])
+                    if not any(r.value == reg.value and r.obj is reg.obj for r in same):
+                        same.append(reg)
                 found[kind] = dict(sorted(by_name.items()))
-            self._entry_points = found
-        return self._entry_points
+            self._all = found
+        return self._all
 
     def _kind(self, kind: str) -> PluginKind:
         if kind not in KINDS:
             raise ValueError(f"unknown plugin kind {kind!r}; kinds: {', '.join(KINDS)}")
         return KINDS[kind]
 
-    def names(self, kind: str) -> list[str]:
-        """Registered names of ``kind``, sorted (broken plugins included)."""
+    def _enabled(self, kind: str, name: str) -> list[_Registration]:
         self._kind(kind)
-        return list(self._scan()[kind])
+        return [r for r in self._scan()[kind].get(name, [])
+                if normalize_dist(r.dist_name) not in self.disabled]
+
+    def clashes(self, kind: str) -> dict[str, list[PluginInfo]]:
+        """The names of ``kind`` that several enabled distributions register, with each side."""
+        self._kind(kind)
+        out = {}
+        for name in self._scan()[kind]:
+            sides = self._enabled(kind, name)
+            if len(sides) > 1:
+                out[name] = [r.info(kind, clash=f"{name}@{r.dist_name}") for r in sides]
+        return out
+
+    def names(self, kind: str) -> list[str]:
+        """Selectable names of ``kind``, sorted (broken plugins included): each unambiguous
+        name, and ``NAME@DIST`` for every side of a clash."""
+        self._kind(kind)
+        out = []
+        for name in self._scan()[kind]:
+            sides = self._enabled(kind, name)
+            out += [name] if len(sides) == 1 else [f"{name}@{r.dist_name}" for r in sides]
+        return sorted(out)
+
+    def _resolve(self, kind: str, name: str) -> _Registration:
+        base, dist = split_selector(name)
+        sides = self._enabled(kind, base)
+        if dist is not None:
+            picked = [r for r in sides if normalize_dist(r.dist_name) == normalize_dist(dist)]
+            if picked:
+                return picked[0]
+        elif len(sides) == 1:
+            return sides[0]
+        elif sides:
+            raise PluginClashError(kind, base, [r.info(kind) for r in sides])
+        off = [r.info(kind).distribution for r in self._scan()[kind].get(base, []) if r not in sides]
+        raise UnknownPluginError(kind, name, self.names(kind), off)
 
     def distribution(self, kind: str, name: str) -> str:
-        """``dist==version`` of the plugin registered as ``name`` (without loading it)."""
-        name_, version = _dist_of(self._entry_point(kind, name))
-        return f"{name_}=={version}"
+        """``dist==version`` of the plugin selected by ``name`` (without loading it)."""
+        return self._resolve(kind, name).info(kind).distribution
 
     def info(self, kind: str, name: str) -> PluginInfo:
         """Distribution facts of one plugin, loading it to tell whether it works."""
-        ep = self._entry_point(kind, name)
-        dist_name, dist_version = _dist_of(ep)
+        reg = self._resolve(kind, name)
         try:
             self.load(kind, name)
         except PluginLoadError as exc:
             return exc.info
-        return PluginInfo(kind, name, ep.value, dist_name, dist_version)
+        return reg.info(kind)
 
     def describe(self) -> list[PluginInfo]:
-        """One :class:`PluginInfo` per registered plugin of every kind, loading each."""
-        return [self.info(kind, name) for kind in KINDS for name in self.names(kind)]
-
-    def _entry_point(self, kind: str, name: str) -> metadata.EntryPoint:
-        self._kind(kind)
-        eps = self._scan()[kind]
-        if name not in eps:
-            raise UnknownPluginError(kind, name, list(eps))
-        return eps[name]
+        """One :class:`PluginInfo` per registration of every kind (each enabled one loaded;
+        disabled ones and the sides of clashes marked as such)."""
+        infos = []
+        for kind in KINDS:
+            clashes = self.clashes(kind)
+            for name, regs in self._scan()[kind].items():
+                for reg in regs:
+                    if normalize_dist(reg.dist_name) in self.disabled:
+                        infos.append(reg.info(kind, disabled=True))
+                        continue
+                    pick = f"{name}@{reg.dist_name}" if name in clashes else name
+                    error = self.info(kind, pick).error
+                    infos.append(reg.info(kind, error=error, clash=pick if name in clashes else None))
+        return infos
 
     # -- loading ----------------------------------------------------------------------------
     def load(self, kind: str, name: str) -> type:
-        """The plugin class registered as ``name`` under ``kind``, imported on first use."""
-        key = (kind, name)
+        """The plugin class selected by ``name`` (``NAME`` or ``NAME@DIST``) under ``kind``,
+        imported on first use."""
+        reg = self._resolve(kind, name)
+        key = (kind, reg.name, reg.dist_name, reg.value if reg.obj is None else str(id(reg.obj)))
         if key in self._loaded:
             return self._loaded[key]
         if key in self._errors:
             raise PluginLoadError(self._errors[key])
-        ep = self._entry_point(kind, name)
-        dist_name, dist_version = _dist_of(ep)
         try:
-            if key in self._conflicts:
-                raise RuntimeError(
-                    "several distributions register this name with different targets: "
-                    + "; ".join(self._conflicts[key])
-                )
-            obj = _load_isolated(ep)
+            obj = reg.obj if reg.obj is not None else _load_isolated(reg.ep)
             _check_plugin(kind, obj)
         except Exception as exc:  # a broken plugin must never take the registry down
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-            info = PluginInfo(kind, name, ep.value, dist_name, dist_version, error=detail)
+            info = reg.info(kind, error=detail)
             self._errors[key] = info
             raise PluginLoadError(info) from exc
         self._loaded[key] = obj
@@ -306,17 +338,27 @@ def _module_distribution(cls: type) -> str:
     return "unknown distribution"
 
 
-def _fmt_ep(ep: metadata.EntryPoint) -> str:
-    name, version = _dist_of(ep)
-    return f"{name}=={version} -> {ep.value}"
-
-
 _default: PluginRegistry | None = None
+#: vpcframe's package folder and the checkout's test folder: callers there are not warned.
+_INTERNAL = (Path(__file__).resolve().parents[1], Path(__file__).resolve().parents[2] / "tests")
+
+
+def _internal(filename: str) -> bool:
+    path = Path(filename).resolve()
+    return any(path.is_relative_to(root) for root in _INTERNAL)
+
 
 
 def get_registry(refresh: bool = False) -> PluginRegistry:
-    """The process-wide registry; ``refresh=True`` rescans entry points (e.g. after an install)."""
+    """The process-wide registry; ``refresh=True`` rescans entry points (e.g. after an install,
+    or after ``$VPCFRAME_DISABLE_PLUGINS`` changed). Internal: a caller outside vpcframe gets a
+    ``DeprecationWarning`` naming the public replacement."""
     global _default
+    if not _internal(sys._getframe(1).f_code.co_filename):
+        warnings.warn("vpcframe.plugins.registry.get_registry is internal; use "
+                      "vpcframe.testing.check_entry_point(kind, name) / create_plugin(kind, name, "
+                      "**params) in tests and vpcframe.api.register(kind, name, cls) to add a "
+                      "plugin in-process", DeprecationWarning, stacklevel=2)
     if _default is None or refresh:
         _default = PluginRegistry()
     return _default

@@ -19,7 +19,7 @@ from typing import List, Optional
 import pandas as pd
 
 from vpcframe.report.columns import check_group_keys
-from vpcframe.report.markdown import markdown_table
+from vpcframe.report.markdown import BEST_NOTE, mark_best, markdown_table
 from vpcframe.report.plots import write_report_plots
 from vpcframe.report.runs import (
     ReportError,
@@ -106,7 +106,9 @@ def build_report(options: ReportOptions) -> Report:
         table = run_table(runs, metrics)
         shown = display_runs(table, constant, metrics)
     header = _header(selection, tracking_uri, runs, constant)
-    text = "\n".join([*header, "", markdown_table(shown, TEXT_HEADERS)])
+    marked = mark_best(shown, table, metrics, grouped=bool(options.group_by))  # #24 hook
+    note = [] if marked.equals(shown) else ["", BEST_NOTE]
+    text = "\n".join([*header, "", markdown_table(marked, TEXT_HEADERS), *note])
 
     out_dir = Path(options.out_dir or default_out_dir(selection, options.parent_run))
     out_dir.mkdir(parents=True, exist_ok=True)

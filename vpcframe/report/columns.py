@@ -47,6 +47,8 @@ class MetricColumn:
     label: str
     #: Values are shares in [0, 1] (plotted as percentages).
     share: bool = False
+    #: ``"higher"`` / ``"lower"`` is better (the report marks the best value), ``""``: neither.
+    better: str = ""
 
 
 IDENTITIES: tuple[Identity, ...] = (
@@ -62,16 +64,17 @@ P, T = names.PARTITION_PREFIX, names.TEST_PREFIX
 METRICS: tuple[MetricColumn, ...] = (
     MetricColumn("n_classes", "#Class", f"{P}n_classes", count, "number of classes"),
     MetricColumn("sr_top5", "top-5 SR", f"{T}sr_top5", percent(1), "top-5 success rate [%]",
-                 share=True),
+                 share=True, better="higher"),
     MetricColumn("nsr_top1", "top-1 NSR", f"{T}nsr_top1", percent(3),
-                 "top-1 normalized success rate [%]", share=True),
-    MetricColumn("loss", "Loss", f"{T}loss", fixed(2), "test cross-entropy [nats]"),
+                 "top-1 normalized success rate [%]", share=True, better="higher"),
+    MetricColumn("loss", "Loss", f"{T}loss", fixed(2), "test cross-entropy [nats]",
+                 better="lower"),
     MetricColumn("sr_top1", "top-1 SR", f"{T}sr_top1", percent(1), "top-1 success rate [%]",
-                 share=True),
+                 share=True, better="higher"),
     MetricColumn("loc_median_m", "loc. median", f"{T}loc_median_m", fixed(1, " m"),
-                 "median localization error [m]"),
+                 "median localization error [m]", better="lower"),
     MetricColumn("loc_within_18m", "loc. ≤ 18 m", f"{T}loc_within_18m", percent(1),
-                 "localized within 18 m [%]", share=True),
+                 "localized within 18 m [%]", share=True, better="higher"),
 )
 
 METRIC_BY_KEY = {column.key: column for column in METRICS}

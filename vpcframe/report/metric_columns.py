@@ -9,6 +9,7 @@ no installed plugin declares is shown with the key as title and 4 significant di
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Mapping
 
 from vpcframe.plugins.contracts import MetricDisplay
@@ -21,6 +22,12 @@ _RESERVED = {"run_id", "run_name", "parent_run_id", "strategy", "K", "seed", "ex
              "n_runs", "seeds"}
 
 
+def natural_key(text: str) -> list:
+    """Sort key comparing the digit runs of ``text`` as numbers: ``within_5m`` < ``within_25m``."""
+    return [(0, int(part), "") if part.isdigit() else (1, 0, part)
+            for part in re.split(r"(\d+)", text) if part]
+
+
 def _general(value: float) -> str:
     return f"{value:.4g}"
 
@@ -31,16 +38,18 @@ def column_from_display(key: str, display: MetricDisplay | None) -> MetricColumn
     metric = f"{names.TEST_PREFIX}{key}"
     if display is None:
         return MetricColumn(column_key, key, metric, _general, key)
-    label = display.label or display.title
+    label, better = display.label or display.title, display.better
     if display.unit == "share":
         return MetricColumn(column_key, display.title, metric, percent(display.digits),
-                            f"{label} [%]" if not display.label else label, share=True)
+                            f"{label} [%]" if not display.label else label, share=True,
+                            better=better)
     if display.unit == "count":
-        return MetricColumn(column_key, display.title, metric, count, label)
+        return MetricColumn(column_key, display.title, metric, count, label, better=better)
     if display.unit == "metres":
         return MetricColumn(column_key, display.title, metric, fixed(display.digits, " m"),
-                            f"{label} [m]" if not display.label else label)
-    return MetricColumn(column_key, display.title, metric, fixed(display.digits), label)
+                            f"{label} [m]" if not display.label else label, better=better)
+    return MetricColumn(column_key, display.title, metric, fixed(display.digits), label,
+                        better=better)
 
 
 def metric_plugin_names(params: Iterable[Mapping[str, str]]) -> list[str]:
@@ -73,5 +82,6 @@ def discover_columns(metric_keys: Iterable[str],
     known = {column.metric for column in METRICS}
     plugins = metric_plugin_names(params)
     prefix = names.TEST_PREFIX
-    extra = sorted({k[len(prefix):] for k in metric_keys if k.startswith(prefix) and k not in known})
+    extra = sorted({k[len(prefix):] for k in metric_keys if k.startswith(prefix) and k not in known},
+                   key=natural_key)  # plugins team (#24): loc_within_5m before loc_within_25m
     return (*METRICS, *(column_from_display(key, display_of(key, plugins)) for key in extra))

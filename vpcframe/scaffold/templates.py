@@ -3,7 +3,10 @@
 Placeholders (``str.format``): ``{name}`` entry-point name, ``{dist}`` distribution name,
 ``{package}`` import package, ``{cls}`` plugin class, ``{config}`` its config dataclass,
 ``{kind}``, ``{group}`` entry-point group, ``{section}`` config section (``strategy``,
-``metrics.<name>``...), ``{api}`` the plugin API version. Literal braces are doubled.
+``metrics.<name>``...), ``{api}`` the plugin API version. Literal braces are doubled. The
+package-wide templates (pyproject, README, ``__init__``) get ``{kinds}`` (``strategy and
+metric``), ``{entry_points}`` (one ``[project.entry-points."<group>"]`` table per kind) and
+``{usage}`` / ``{layout}`` (one line per kind). Generated tests import only public API.
 """
 
 from __future__ import annotations
@@ -15,17 +18,15 @@ build-backend = "setuptools.build_meta"
 [project]
 name = "{dist}"
 version = "0.1.0"
-description = "A vpcframe {kind} plugin: {name}."
+description = "vpcframe plugins: {name} ({kinds})."
 requires-python = ">=3.10"
 dependencies = ["vpcframe"]
 
 [project.optional-dependencies]
 test = ["pytest>=7.4"]
 
-# The one line that plugs it in: after `pip install`, `vpcframe {usage}`.
-[project.entry-points."{group}"]
-{name} = "{package}.{kind}:{cls}"
-
+# One line per plugin plugs it in; after `pip install`: {usage}
+{entry_points}
 [tool.setuptools.packages.find]
 where = ["src"]
 
@@ -33,7 +34,7 @@ where = ["src"]
 testpaths = ["tests"]
 '''
 
-INIT = '''"""{dist}: the vpcframe {kind} plugin ``{name}`` (module ``{package}.{kind}``).
+INIT = '''"""{dist}: vpcframe plugins named ``{name}`` ({kinds}; one module per kind).
 
 Nothing is imported here, so that listing plugins stays cheap."""
 '''
@@ -86,10 +87,9 @@ class {cls}(Strategy):
         return group_labels(where)
 '''
 
-STRATEGY_TEST = '''"""``{name}`` keeps the strategy contract (vpcframe.testing), is registered."""
+STRATEGY_TEST = '''"""``{name}`` keeps the strategy contract, is selectable by name (vpcframe.testing)."""
 
-from vpcframe.plugins.registry import get_registry
-from vpcframe.testing import check_strategy
+from vpcframe.testing import check_entry_point, check_strategy
 from {package}.strategy import {cls}
 
 
@@ -97,9 +97,8 @@ def test_keeps_the_strategy_contract():
     assert check_strategy({cls}, "{name}", K=4) > 0
 
 
-def test_is_registered():
-    info = get_registry(refresh=True).info("strategy", "{name}")
-    assert info.ok and info.dist_name == "{dist}", info
+def test_strategy_is_selectable_by_its_entry_point():
+    assert check_entry_point("strategy", "{name}") is {cls}
 '''
 
 METRIC = '''"""``{name}``: a vpcframe metric (contract: ``vpcframe.api.Metric``)."""
@@ -130,7 +129,7 @@ class {cls}(Metric):
 
     @classmethod
     def display(cls, key: str) -> MetricDisplay | None:
-        return MetricDisplay("{name}", "share", 1) if key == "{name}" else None
+        return MetricDisplay("{name}", "share", 1, better="higher") if key == "{name}" else None
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:
         valid = ctx.valid
@@ -141,10 +140,9 @@ class {cls}(Metric):
         return {{"{name}": float(np.mean(rank < self.config.top))}}
 '''
 
-METRIC_TEST = '''"""``{name}`` keeps the metric contract (vpcframe.testing), is registered."""
+METRIC_TEST = '''"""``{name}`` keeps the metric contract, is selectable by name (vpcframe.testing)."""
 
-from vpcframe.plugins.registry import get_registry
-from vpcframe.testing import check_metric
+from vpcframe.testing import check_entry_point, check_metric
 from {package}.metric import {cls}
 
 
@@ -153,9 +151,8 @@ def test_keeps_the_metric_contract():
     assert 0.0 <= values["{name}"] <= 1.0
 
 
-def test_is_registered():
-    info = get_registry(refresh=True).info("metric", "{name}")
-    assert info.ok and info.dist_name == "{dist}", info
+def test_metric_is_selectable_by_its_entry_point():
+    assert check_entry_point("metric", "{name}") is {cls}
 '''
 
 EXTRACTOR = '''"""``{name}``: a vpcframe feature extractor (contract: ``vpcframe.api.Extractor``).
@@ -218,10 +215,9 @@ class {cls}(Extractor):
         return {{"extractor": "{name}", "width": self.config.width, "image_size": self.config.image_size}}
 '''
 
-EXTRACTOR_TEST = '''"""``{name}`` keeps the extractor contract (vpcframe.testing), is registered."""
+EXTRACTOR_TEST = '''"""``{name}`` keeps the extractor contract, is selectable by name (vpcframe.testing)."""
 
-from vpcframe.plugins.registry import get_registry
-from vpcframe.testing import check_extractor
+from vpcframe.testing import check_entry_point, check_extractor
 from {package}.extractor import {cls}
 
 
@@ -229,9 +225,8 @@ def test_keeps_the_extractor_contract():
     assert check_extractor({cls}, "{name}", image_size=16, width=8) == 8
 
 
-def test_is_registered():
-    info = get_registry(refresh=True).info("extractor", "{name}")
-    assert info.ok and info.dist_name == "{dist}", info
+def test_extractor_is_selectable_by_its_entry_point():
+    assert check_entry_point("extractor", "{name}") is {cls}
 '''
 
 DATASET = '''"""``{name}``: a vpcframe dataset (contract: ``vpcframe.api.Dataset``). This starting point
@@ -268,10 +263,9 @@ class {cls}(Dataset):
                            test=make_session(n, image_size, "loop", seed=1, name="test"))
 '''
 
-DATASET_TEST = '''"""``{name}`` keeps the dataset contract (vpcframe.testing), is registered."""
+DATASET_TEST = '''"""``{name}`` keeps the dataset contract, is selectable by name (vpcframe.testing)."""
 
-from vpcframe.plugins.registry import get_registry
-from vpcframe.testing import check_dataset
+from vpcframe.testing import check_entry_point, check_dataset
 from {package}.dataset import {cls}
 
 
@@ -279,28 +273,26 @@ def test_keeps_the_dataset_contract(tmp_path):
     check_dataset({cls}, tmp_path, "{name}", image_size=16, n_images=10)
 
 
-def test_is_registered():
-    info = get_registry(refresh=True).info("dataset", "{name}")
-    assert info.ok and info.dist_name == "{dist}", info
+def test_dataset_is_selectable_by_its_entry_point():
+    assert check_entry_point("dataset", "{name}") is {cls}
 '''
 
 README = '''# {dist}
 
-A vpcframe {kind} plugin, `{name}`, registered through the `{group}` entry-point group
-(see `pyproject.toml`). Written by `vpcframe new-plugin`; the walkthrough is vpcframe's
+vpcframe plugins named `{name}` ({kinds}), registered through entry points (see
+`pyproject.toml`). Written by `vpcframe new-plugin`; the walkthrough is vpcframe's
 `docs/PLUGINS.md`.
 
 ```bash
 # from the vpcframe checkout: its virtualenv's pip (or `source .venv/bin/activate` first)
 .venv/bin/pip install -e {folder}
-.venv/bin/vpcframe-plugins --kind {kind}      # lists {name} from {dist}==0.1.0
-.venv/bin/vpcframe {usage}
+.venv/bin/vpcframe-plugins                    # lists {name} from {dist}==0.1.0
 .venv/bin/python -m pytest {folder}/tests     # the contract tests (vpcframe.testing)
+{usage_lines}
 ```
 
-- `src/{package}/{kind}.py`: the config dataclass (its fields are the `{section}.*` keys; an
-  unknown key fails with the valid ones listed) and the plugin class;
-- `tests/`: `vpcframe.testing` checks of the contract.
+{layout}
+- `tests/`: `vpcframe.testing` checks of each contract and of each entry point.
 '''
 
 #: kind → (module template, test template, example command-line usage).

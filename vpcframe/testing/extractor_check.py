@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from vpcframe.plugins.contracts import Extractor
-from vpcframe.testing.checks import _build, _label
+from vpcframe.testing.contract_checks import _build, _label
 
 
 def check_extractor(cls: type, name: str = "extractor_under_test", batch: int = 3, **params: Any) -> int:

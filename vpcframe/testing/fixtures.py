@@ -20,7 +20,8 @@ def make_poses(n: int = 120, kind: str = "loop", seed: int = 0, step_m: float = 
     """``n`` poses of a robot driving a trajectory of the given ``kind``:
 
     * ``loop``: a closed rectangle driven once, heading along the motion;
-    * ``stops``: the loop with three long stops (repeated positions, time still running);
+    * ``stops``: the loop with three long stops (the position held while time runs on, then
+      driving on from there: no step is longer than ``step_m``);
     * ``reversal``: out along a street and back (the heading flips by 180°);
     * ``straight``: one straight line;
     * ``single`` / ``pair``: one / two images (``n`` ignored);
@@ -35,7 +36,12 @@ def make_poses(n: int = 120, kind: str = "loop", seed: int = 0, step_m: float = 
         n = 2
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
-    s = np.arange(n, dtype=np.float64) * step_m
+    steps = np.full(n, step_m)
+    steps[0] = 0.0
+    if kind == "stops" and n >= 8:  # the robot stands still (time runs on), then drives on
+        for start in (n // 5, n // 2, 4 * n // 5):
+            steps[start + 1: start + 1 + max(2, n // 10)] = 0.0
+    s = np.cumsum(steps)
     if kind in ("loop", "stops", "single", "pair"):
         side = max(step_m, s[-1] / 4 if n > 1 else step_m)
         u = np.mod(s, 4 * side) / side
@@ -44,10 +50,6 @@ def make_poses(n: int = 120, kind: str = "loop", seed: int = 0, step_m: float = 
         corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], dtype=np.float64) * side
         xy = corners[edge] + (corners[edge + 1] - corners[edge]) * t[:, None]
         yaw = np.array([0.0, np.pi / 2, np.pi, -np.pi / 2])[edge]
-        if kind == "stops" and n >= 8:
-            for start in (n // 5, n // 2, 4 * n // 5):
-                stop = slice(start, min(n, start + max(2, n // 10)))
-                xy[stop] = xy[start]
     elif kind == "reversal":
         half = (n + 1) // 2
         out = np.arange(half) * step_m

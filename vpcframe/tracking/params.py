@@ -61,7 +61,7 @@ def _short(key: str) -> str:
 def run_name(config: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
     """:func:`default_run_name` plus ``key=value`` for each key in ``varying`` (dotted config
     keys; a group such as ``extractor`` shows its plugin name; ``strategy.`` is dropped from
-    strategy params): ``"travel_heading K=10 n_headings=2 seed=0"``."""
+    strategy params): ``"course_sectors K=10 n_headings=2 seed=0"``."""
     base = default_run_name(config)
     extra = [f"{_short(key)}={_lookup(config, key)}" for key in dict.fromkeys(varying)
              if key not in _NAMED_ALWAYS]

@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 from vpcframe_example.extractor import GrayTilesExtractor
 from vpcframe_example.metric import RankMetric
-from vpcframe_example.strategy import TravelHeadingStrategy
+from vpcframe_example.strategy import CourseSectorsStrategy
 
 from vpcframe.api import PLUGIN_API_VERSION, EvalContext
-from vpcframe.plugins.registry import get_registry
 from vpcframe.testing import (
+    check_entry_point,
     check_extractor,
     check_metric,
     check_strategy,
+    create_plugin,
     make_eval_context,
     make_poses,
 )
@@ -22,14 +23,14 @@ from vpcframe.testing import (
 
 @pytest.mark.parametrize("params", [{"K": 5, "n_headings": 2}, {"K": 1, "n_headings": 1},
                                     {"K": 12, "n_headings": 8}])
-def test_travel_heading_keeps_the_strategy_contract(params):
-    assert check_strategy(TravelHeadingStrategy, "travel_heading", seeds=(0,), n_images=48, **params) > 0
+def test_course_sectors_keeps_the_strategy_contract(params):
+    assert check_strategy(CourseSectorsStrategy, "course_sectors", seeds=(0,), n_images=48, **params) > 0
 
 
-def test_travel_heading_splits_a_reversal_by_heading():
+def test_course_sectors_splits_a_reversal_by_heading():
     poses = make_poses(40, "reversal")
-    one = get_registry().create("strategy", {"name": "travel_heading", "K": 1, "n_headings": 1})
-    two = get_registry().create("strategy", {"name": "travel_heading", "K": 1, "n_headings": 2})
+    one = create_plugin("strategy", "course_sectors", K=1, n_headings=1)
+    two = create_plugin("strategy", "course_sectors", K=1, n_headings=2)
     assert np.array_equal(one.partition(poses, None, 0), np.zeros(40))
     # One interval; out (heading 0°) and back (180°) fall in opposite sectors.
     assert np.array_equal(two.partition(poses, None, 0), np.repeat([0, 1], 20))
@@ -46,7 +47,7 @@ def test_rank_metric_values_by_hand():
     logits = np.array([[3, 2, 1], [1, 3, 2], [1, 2, 3], [3, 2, 1]], np.float32)
     gt = np.array([0, 2, 0, -1])
     small = EvalContext(logits, gt, ctx.class_sizes, ctx.train_xy, ctx.train_labels, ctx.test_xy[:4])
-    metric = get_registry().create("metric", {"name": "rank", "within": 2})
+    metric = create_plugin("metric", "rank", within=2)
     assert metric.compute(small) == {"rank_median": 2.0, "rank_within_2": pytest.approx(2 / 3)}
 
 
@@ -55,20 +56,16 @@ def test_gray_tiles_keeps_the_extractor_contract():
 
 
 def test_entry_points_and_api_version():
-    registry = get_registry(refresh=True)
-    for kind, name, cls in (("strategy", "travel_heading", TravelHeadingStrategy),
+    for kind, name, cls in (("strategy", "course_sectors", CourseSectorsStrategy),
                             ("metric", "rank", RankMetric), ("extractor", "gray_tiles", GrayTilesExtractor)):
-        info = registry.info(kind, name)
-        assert info.ok and info.dist_name == "vpcframe-example", info
-        assert registry.load(kind, name) is cls
+        assert check_entry_point(kind, name) is cls
         assert cls.plugin_api_version == PLUGIN_API_VERSION
 
 
 def test_bad_parameters_name_the_key():
-    registry = get_registry()
     with pytest.raises(ValueError, match=r"strategy.n_headings must be an integer in \[1, 36\], got 0"):
-        registry.create("strategy", {"name": "travel_heading", "n_headings": 0})
+        create_plugin("strategy", "course_sectors", n_headings=0)
     with pytest.raises(ValueError, match=r"extractor.image_size=30 must be a multiple of extractor.tiles=8"):
-        registry.create("extractor", {"name": "gray_tiles", "image_size": 30})
+        create_plugin("extractor", "gray_tiles", image_size=30)
     with pytest.raises(ValueError, match=r"did you mean 'n_headings'"):
-        registry.create("strategy", {"name": "travel_heading", "n_heading": 2})
+        create_plugin("strategy", "course_sectors", n_heading=2)

@@ -17,7 +17,7 @@ def test_sweep_of_the_example_strategy_then_report(tmp_path):
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     env = {**os.environ, "MLFLOW_TRACKING_URI": uri, "MPLBACKEND": "Agg"}
     command = [console_script("vpcframe"), "-m", "dataset.preset=tiny", "trainer.max_epochs=1",
-               "strategy=travel_heading", "strategy.K=6", "strategy.n_headings=1,2",
+               "strategy=course_sectors", "strategy.K=6", "strategy.n_headings=1,2",
                "extractor=gray_tiles", "metrics=[sr,rank]", "plots.enabled=false",
                "trainer.enable_progress_bar=false", f"paths.outputs={tmp_path}"]
     done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=1500)
@@ -26,9 +26,9 @@ def test_sweep_of_the_example_strategy_then_report(tmp_path):
     client = MlflowClient(uri)
     experiment = client.get_experiment_by_name("vpcframe")
     runs = [r for r in client.search_runs([experiment.experiment_id])
-            if r.data.params.get("strategy.name") == "travel_heading"]
-    assert sorted(r.info.run_name for r in runs) == ["travel_heading K=6 n_headings=1 seed=0",
-                                                      "travel_heading K=6 n_headings=2 seed=0"]
+            if r.data.params.get("strategy.name") == "course_sectors"]
+    assert sorted(r.info.run_name for r in runs) == ["course_sectors K=6 n_headings=1 seed=0",
+                                                      "course_sectors K=6 n_headings=2 seed=0"]
     assert all("test/rank_median" in r.data.metrics for r in runs)
 
     out = tmp_path / "report"
@@ -40,5 +40,5 @@ def test_sweep_of_the_example_strategy_then_report(tmp_path):
     header = next(line for line in text.splitlines() if line.startswith("| strategy") or
                   line.startswith("| Strategy"))
     assert "median rank" in header and "rank ≤ 3" in header and "strategy.n_headings" in header
-    rows = [line for line in text.splitlines() if "travel_heading" in line]
+    rows = [line for line in text.splitlines() if "course_sectors" in line]
     assert len(rows) == 2  # n_headings 1 and 2 are never averaged together

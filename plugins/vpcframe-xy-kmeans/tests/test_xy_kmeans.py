@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from vpcframe_xy_kmeans import XYKMeansStrategy
 
-from vpcframe.plugins.registry import get_registry
-from vpcframe.testing import check_strategy, make_poses
+from vpcframe.testing import check_strategy, create_plugin, make_poses
 
 
 def test_xy_kmeans_keeps_the_strategy_contract():
@@ -15,11 +14,11 @@ def test_xy_kmeans_keeps_the_strategy_contract():
 
 
 def test_standing_still_gives_fewer_classes_than_k():
-    strategy = get_registry().create("strategy", {"name": "xy_kmeans", "K": 5, "n_init": 1})
+    strategy = create_plugin("strategy", "xy_kmeans", K=5, n_init=1)
     labels = strategy.partition(make_poses(20, "standing"), None, seed=0)
     assert set(np.unique(labels)) == {0}
 
 
 def test_bad_k_names_the_key():
     with pytest.raises(ValueError, match=r"strategy.K must be an integer >= 1, got 0"):
-        get_registry().create("strategy", {"name": "xy_kmeans", "K": 0})
+        create_plugin("strategy", "xy_kmeans", K=0)

@@ -30,9 +30,9 @@ class RankMetric(Metric):
     @classmethod
     def display(cls, key: str) -> MetricDisplay | None:
         if key == "rank_median":
-            return MetricDisplay("median rank", "value", 1)
+            return MetricDisplay("median rank", "value", 1, better="lower")
         if key.startswith("rank_within_"):
-            return MetricDisplay(f"rank ≤ {key.rsplit('_', 1)[1]}", "share", 1)
+            return MetricDisplay(f"rank ≤ {key.rsplit('_', 1)[1]}", "share", 1, better="higher")
         return None
 
     def compute(self, ctx: EvalContext) -> dict[str, float]:

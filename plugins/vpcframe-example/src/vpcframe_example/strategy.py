@@ -1,4 +1,4 @@
-"""``travel_heading``: K equal intervals of travelled distance × ``n_headings`` compass sectors."""
+"""``course_sectors``: K equal intervals of travelled distance × ``n_headings`` compass sectors."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from vpcframe.api import (
 
 
 @dataclass
-class TravelHeadingConfig(StrategyConfig):
+class CourseSectorsConfig(StrategyConfig):
     """``K``: intervals of travelled distance (>= 1); ``n_headings``: equal compass sectors
     (1..36) of the heading. A class is one (interval, sector) pair that has images, so there
     are at most ``K * n_headings`` classes."""
@@ -34,10 +34,10 @@ class TravelHeadingConfig(StrategyConfig):
         check_int("strategy.n_headings", self.n_headings, 1, 36)
 
 
-class TravelHeadingStrategy(Strategy):
+class CourseSectorsStrategy(Strategy):
     """Labels = (travel interval, heading sector) pairs, numbered by first appearance."""
 
-    config_class = TravelHeadingConfig
+    config_class = CourseSectorsConfig
     needs_features = False
     plugin_api_version = PLUGIN_API_VERSION
 

@@ -39,3 +39,39 @@ def strategy_module(name: str, partition: str, *, fields: str = "K: int = 2", do
         fields=_indent(fields, 4), doc=f'    """{doc}"""\n' if doc else "",
         attributes=_indent(attributes, 4) + "\n" if attributes else "",
         partition=_indent(partition, 8))
+
+
+def write_source_package(folder, dist: str, entry_points: dict[str, dict[str, str]],
+                         modules: dict[str, str], *, version: str = "1.0",
+                         tests: dict[str, str] | None = None):
+    """Write a pip-installable source folder of the distribution ``dist``: a ``pyproject.toml``
+    (setuptools, the given entry points, the top-level ``modules``) plus ``modules`` as files
+    and ``tests`` under ``tests/``; return the folder. Install it as a user would, e.g. with
+    :func:`pip_install_target`."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    (folder / "tests").mkdir(parents=True, exist_ok=True)
+    tables = "\n".join(f'[project.entry-points."{group}"]\n'
+                       + "".join(f'{name} = "{value}"\n' for name, value in eps.items())
+                       for group, eps in entry_points.items())
+    (folder / "pyproject.toml").write_text(
+        '[build-system]\nrequires = ["setuptools>=68"]\nbuild-backend = "setuptools.build_meta"\n\n'
+        f'[project]\nname = "{dist}"\nversion = "{version}"\ndependencies = ["vpcframe"]\n\n'
+        f'{tables}\n[tool.setuptools]\npy-modules = {sorted(modules)!r}\n'.replace("'", '"'))
+    for module, source in modules.items():
+        (folder / f"{module}.py").write_text(textwrap.dedent(source))
+    for name, source in (tests or {}).items():
+        (folder / "tests" / name).write_text(textwrap.dedent(source))
+    return folder
+
+
+def pip_install_target(folder, site) -> None:
+    """``pip install --no-deps --target site folder`` with this interpreter (no index used)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                           "--no-build-isolation", "--target", str(site), str(folder)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr

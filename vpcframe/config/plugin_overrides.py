@@ -28,7 +28,7 @@ import os
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from vpcframe.plugins.errors import did_you_mean, selector
+from vpcframe.plugins.errors import selector
 from vpcframe.plugins.keys import check_keys
 from vpcframe.plugins.registry import PluginRegistry, UnknownPluginError, get_registry
 from vpcframe.plugins.switches import DISABLE_ENV, parse_dist_list, split_selector
@@ -160,18 +160,36 @@ def _choices(o: Any) -> list[str]:
     return out
 
 
+def _default_choices() -> dict[str, list[str]]:
+    """The plugin choices of ``vpcframe/conf/config.yaml``'s defaults list, by group."""
+    from importlib.resources import files
+
+    from omegaconf import OmegaConf
+
+    defaults = OmegaConf.load(str(files("vpcframe.conf") / "config.yaml")).get("defaults", [])
+    out: dict[str, list[str]] = {}
+    for item in defaults:
+        if hasattr(item, "items"):
+            for group, value in item.items():
+                if group in GROUP_KIND and value is not None:
+                    out[group] = [str(v) for v in (value if not isinstance(value, str) else [value])]
+    return out
+
+
 def check_choices(parsed: Sequence[Any], registry: PluginRegistry) -> None:
     """Every plugin chosen on the command line (``strategy=X``, ``metrics=[...]``, swept or not)
     is an option of its group; else the registry's error: unknown (the list and the close
     names), clashing (the overrides that pick each side), broken."""
     from hydra import initialize_config_module
+    from hydra.core.config_store import ConfigStore
     from hydra.core.global_hydra import GlobalHydra
 
     chosen = [(o.key_or_group, name) for o in parsed
               if o.key_or_group in GROUP_KIND and o.package is None and not o.is_delete()
               and not o.is_hydra_override() for name in _choices(o)]
-    if not chosen:
-        return
+    if not any(o.key_or_group == "experiment" for o in parsed):  # an experiment may override them
+        chosen += [(group, name) for group, names in _default_choices().items()
+                   if group not in {g for g, _ in chosen} for name in names]
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
         loader = GlobalHydra.instance().config_loader()
         options = {group: set(loader.get_group_options(group)) for group in {g for g, _ in chosen}}
@@ -180,14 +198,15 @@ def check_choices(parsed: Sequence[Any], registry: PluginRegistry) -> None:
             continue
         kind = GROUP_KIND[group]
         try:
-            registry.load(kind, name)  # a clash, a switched-off or broken plugin: its own error
+            cls = registry.load(kind, name)  # a clash, a switched-off or broken plugin: its error
         except UnknownPluginError as exc:
             if split_selector(name)[1] or exc.disabled_by:
                 raise
             listed = sorted(options[group])
             raise UnknownPluginError(kind, name, listed) from None
-        raise ValueError(f"{group}={name}: no such config option; options: "
-                         f"{', '.join(sorted(options[group]))}{did_you_mean(name, sorted(options[group]))}")
+        # Selectable but not stored (NAME@DIST spelled another way, or with no clash): store it.
+        ConfigStore.instance().store(group=group, name=name, node=cls.config_class(name=name),
+                                     package=f"metrics.{name}" if kind == "metric" else None)
 
 
 def apply_plugin_switches(argv: Sequence[str]) -> None:

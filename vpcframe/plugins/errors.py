@@ -18,8 +18,10 @@ GROUPS = {"dataset": "vpcframe.datasets", "strategy": "vpcframe.strategies",
 
 
 def did_you_mean(name: str, choices: list[str]) -> str:
-    """``"; did you mean 'location'?"`` for the close ones among ``choices``, else ``""``."""
-    close = difflib.get_close_matches(name, choices, n=3, cutoff=0.6)
+    """``"; did you mean 'location'?"`` for the close ones among ``choices`` (a clash's sides,
+    ``NAME@DIST``, count as ``NAME``), else ``""``."""
+    bases = list(dict.fromkeys(c.partition("@")[0] for c in choices))
+    close = difflib.get_close_matches(name.partition("@")[0], bases, n=3, cutoff=0.6)
     return f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
 
 
@@ -65,10 +67,10 @@ class UnknownPluginError(PluginError, KeyError):
         self.disabled_by = list(disabled_by)
         names = ", ".join(available) if available else "(none installed)"
         off = (f"; it is registered by {', '.join(disabled_by)}, switched off by "
-               f"{DISABLE_ENV} / plugins.disable") if disabled_by else did_you_mean(name, available)
+               f"{DISABLE_ENV} / plugins.disable") if disabled_by else ""
         super().__init__(
             f"unknown {kind} plugin {name!r}{off}; available {kind} plugins: {names} "
-            f"(entry-point group {GROUPS.get(kind, '?')!r})"
+            f"(entry-point group {GROUPS.get(kind, '?')!r}){did_you_mean(name, available)}"
         )
 
     def __str__(self) -> str:  # KeyError would repr() the message

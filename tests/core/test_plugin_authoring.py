@@ -115,7 +115,8 @@ def test_check_entry_point_loads_by_name_as_a_run_would(plugin_dist):
 
     assert check_entry_point("strategy", "declared_one") is declared_mod.Declared
     with pytest.raises(AssertionError, match=r"strategy plugin 'plain_one' \(entry-dist==0.2, "
-                                             r"plain_mod.Plain\) declares plugin_api_version=None; set plugin_api_version"):
+                                             r"plain_mod.Plain\) declares plugin_api_version=None; set "
+                                             r"plugin_api_version"):
         check_entry_point("strategy", "plain_one")
     with pytest.raises(AssertionError, match=r"strategy plugin 'declard_one' cannot be selected: unknown "
                                              r"strategy plugin 'declard_one'.*did you mean 'declared_one'"):

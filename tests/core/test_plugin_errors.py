@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -25,7 +26,7 @@ from vpcframe.stages.partition import partition_training
 from vpcframe.stages.sessions import load_sessions
 from vpcframe.types import Poses
 
-TRAVEL_HEADING = strategy_module("HeadingBands", """
+HEADING_BANDS = strategy_module("HeadingBands", """
     where = equal_intervals(cue_values(poses, "location"), self.config.K)
     sector = heading_bins(poses.yaw, 360.0 / self.config.n_headings)
     if self.config.n_headings == 13:  # a deliberate bug: keys of different lengths
@@ -40,7 +41,7 @@ TRAVEL_HEADING = strategy_module("HeadingBands", """
 def bands_dist(plugin_dist) -> Path:
     return plugin_dist("heading-bands", "0.4.2",
                        {"vpcframe.strategies": {"heading_bands": "bands_mod:HeadingBands"}},
-                       {"bands_mod": TRAVEL_HEADING})
+                       {"bands_mod": HEADING_BANDS})
 
 
 def poses(n: int = 40) -> Poses:
@@ -75,6 +76,23 @@ def test_unknown_plugin_key_names_plugin_distribution_fields_and_close_match(
     assert f"did you mean {close!r}" in message
     valid = [f.name for f in dataclasses.fields(get_registry().load(exc.value.kind, plugin).config_class)]
     assert f"valid keys: {', '.join(valid)}" in message
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["strategy=locaton"], r"unknown strategy plugin 'locaton'; available strategy plugins: "
+                           r"adaptive_cells, .*did you mean 'location'\?$"),
+    (["strategy=time,locaton"], r"unknown strategy plugin 'locaton'.*did you mean 'location'\?$"),
+    (["metrics=[sr,losss]"], r"unknown metric plugin 'losss'; available metric plugins: counts, "
+                             r".*did you mean 'loss'\?$"),
+    (["strategy=time", "strategy.name=location"],
+     r"^strategy.name is not a settable key: the plugin is chosen with strategy=time, which sets it$"),
+    (["metrics.sr.name=nsr"], r"^metrics.sr.name is not a settable key: .*metrics=\[...,sr\]"),
+])
+def test_unknown_choices_and_name_keys_fail_in_one_line(overrides, message):
+    with pytest.raises((KeyError, ValueError)) as caught:
+        check_overrides(overrides)
+    assert "\n" not in str(caught.value)
+    assert re.search(message, str(caught.value)), str(caught.value)
 
 
 def test_a_valid_plugin_key_and_a_sweep_of_plugins_are_checked_per_choice(plugin_dist):

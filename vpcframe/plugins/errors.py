@@ -1,9 +1,4 @@
-"""The registry's errors and what it knows of one registration (:class:`PluginInfo`).
-
-Every message is one line that names the input and says what to do: an unknown name lists the
-names available and the close ones; a clash names every distribution and the exact override
-that picks each side, or switches one off.
-"""
+"""The registry's errors, one line each saying what to do, and :class:`PluginInfo`."""
 
 from __future__ import annotations
 
@@ -12,7 +7,7 @@ from dataclasses import dataclass
 
 from vpcframe.plugins.switches import DISABLE_ENV
 
-#: kind → entry-point group (the registry's KINDS, repeated here to keep this module a leaf).
+#: kind → entry-point group (as the registry's KINDS; this module stays a leaf).
 GROUPS = {"dataset": "vpcframe.datasets", "strategy": "vpcframe.strategies",
           "extractor": "vpcframe.extractors", "metric": "vpcframe.metrics"}
 
@@ -32,9 +27,8 @@ def selector(kind: str, name: str) -> str:
 
 @dataclass(frozen=True)
 class PluginInfo:
-    """One registration. ``error`` is ``None`` for a working plugin; ``disabled`` is true when
-    its distribution is switched off; ``clash`` is the ``NAME@DIST`` that selects it when
-    several distributions register ``name``, else ``None``."""
+    """One registration: ``error`` (``None``: it works), ``disabled`` (its distribution is
+    switched off), ``clash`` (the ``NAME@DIST`` selecting it when ``name`` is shared)."""
 
     kind: str
     name: str

@@ -1,20 +1,7 @@
-"""Plugins registered from Python, not from an entry point: for notebooks and quick experiments.
-
-    from vpcframe.api import register
-
-    @register("strategy", "mine")
-    class Mine(Strategy): ...
-
-    register("metric", "my_score", MyScore)      # the same, as a call
-
-A registered class joins the process-wide registry at once (its distribution is shown as
-``in-process``), so ``strategy=mine`` works in any run started *from this process*:
-``vpcframe.cli.app.main()``, ``hydra.compose`` + the pipeline, and Hydra's basic launcher, which
-runs a sweep's jobs in the same process. Launchers that start new processes (joblib, submitit,
-SLURM) do not see it: give such plugins an entry point (``docs/PLUGINS.md``). Registering a name
-again in-process replaces the earlier class (re-running a notebook cell); a name an installed
-distribution registers too is a clash like any other (``NAME@in-process`` picks this one).
-"""
+"""Plugins registered from Python (notebooks, quick experiments): ``@register("strategy",
+"mine")`` or ``register("strategy", "mine", Mine)``, seen at once by every registry of this
+process (distribution ``in-process``), hence by runs started from it, not by launchers that start
+other processes (docs/PLUGINS.md, 'In-process plugins'). Registering a name again replaces it."""
 
 from __future__ import annotations
 

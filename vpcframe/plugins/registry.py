@@ -1,26 +1,15 @@
-"""Entry-point plugin registry.
+"""Entry-point plugin registry (docs/PLUGINS.md).
 
-Plugins are found with :func:`importlib.metadata.entry_points` in four groups and loaded lazily,
-by name, on first use. The built-in plugins are registered through vpcframe's own
-``[project.entry-points]``, exactly like a third-party distribution's. Plugins registered
-in-process (:func:`vpcframe.plugins.in_process.register`, ``vpcframe.api.register``) join them.
-
-Failure modes are reported, never swallowed (messages in :mod:`vpcframe.plugins.errors`):
-
-* an unknown name raises :class:`UnknownPluginError`, listing the names available for the kind
-  and the close ones;
-* a name registered by several enabled distributions (a built-in's name taken by a third party
-  included) is a clash: every registration is listed, the plain name raises
-  :class:`PluginClashError`, and ``NAME@DIST`` selects one side (``vpcframe/plugins/switches.py``);
-* the distributions named in ``$VPCFRAME_DISABLE_PLUGINS`` are left out entirely;
-* a plugin whose import fails (or that is not a valid plugin, or that declares another
-  ``plugin_api_version`` than :data:`~vpcframe.plugins.version.PLUGIN_API_VERSION`) raises
-  :class:`PluginLoadError` naming its distribution, version, entry point and the exception;
-  other plugins are unaffected;
-* each entry point is judged on its own, whatever was loaded before: the modules a failed
-  import left half-imported in ``sys.modules`` (under the plugin's top-level package) are
-  removed, so a package whose ``__init__`` imports a broken sibling fails the same way for
-  every entry point, in any order.
+Plugins are found with :func:`importlib.metadata.entry_points` in four groups (built-ins through
+vpcframe's own entry points, like any distribution's), plus those registered in-process
+(``vpcframe/plugins/in_process.py``), and loaded lazily, by name. Failures are reported, never
+swallowed (``vpcframe/plugins/errors.py``): an unknown name lists the names and the close ones;
+a name several enabled distributions register (a built-in's included) is a clash, selected per
+side as ``NAME@DIST``; distributions in ``$VPCFRAME_DISABLE_PLUGINS`` are left out; a plugin
+that fails to import, is not a valid plugin or declares another ``plugin_api_version`` raises
+:class:`PluginLoadError` naming its distribution and the exception, and no other plugin is
+affected: the modules a failed import left in ``sys.modules`` are removed, so each entry point
+is judged afresh, in any order.
 """
 
 from __future__ import annotations

@@ -1,13 +1,6 @@
-"""Which installed distributions' plugins are switched off, and the ``NAME@DIST`` selector.
-
-* ``VPCFRAME_DISABLE_PLUGINS=dist1,dist2`` (environment) and ``plugins.disable=[dist1,dist2]``
-  (config, see :func:`vpcframe.config.plugin_overrides.apply_plugin_switches`) switch every
-  plugin of those distributions off, as pytest's ``-p no:NAME`` does. Names compare as pip
-  compares them (case, ``-``, ``_`` and ``.`` alike). vpcframe's own built-ins cannot be
-  switched off: a third party that takes a built-in's name is selected with ``NAME@DIST``.
-* ``NAME@DIST`` (``strategy=travel@my-dist``) picks the registration of ``NAME`` by ``DIST``
-  when several distributions register ``NAME``.
-"""
+"""Switched-off distributions (``VPCFRAME_DISABLE_PLUGINS=a,b``; ``plugins.disable=[a,b]`` is
+copied into it) and the ``NAME@DIST`` selector. Names compare as pip compares them; vpcframe's
+own built-ins cannot be switched off (select a third party's side with ``NAME@DIST``)."""
 
 from __future__ import annotations
 

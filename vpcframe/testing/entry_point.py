@@ -11,19 +11,11 @@ from vpcframe.plugins.version import PLUGIN_API_VERSION
 
 
 def check_entry_point(kind: str, name: str) -> type:
-    """Load the ``kind`` plugin registered as ``name`` (``NAME@DIST`` for one side of a clash)
-    through a freshly scanned registry, exactly as ``vpcframe kind=name`` would, and compose
-    its config in the root config the way a run does; return the plugin class.
-
-    Asserts that the name is registered once (or selected with ``@DIST``), that it loads, that
-    it derives from the kind's base, that it declares ``plugin_api_version`` equal to this
-    vpcframe's :data:`~vpcframe.plugins.version.PLUGIN_API_VERSION`, that ``config_class`` is
-    a defaulted dataclass derived from ``PluginConfig``, and that ``vpcframe <kind>=<name>``
-    composes to an instance of it.
-
-    Raises:
-        AssertionError: naming the plugin and what broke (the registry's message included).
-    """
+    """Return the ``kind`` plugin class registered as ``name`` (``NAME@DIST`` for one side of
+    a clash), loaded through a freshly scanned registry as ``vpcframe kind=name`` would load it.
+    ``AssertionError`` (naming the plugin) unless it is selectable, declares
+    ``plugin_api_version = PLUGIN_API_VERSION``, has a ``PluginConfig`` dataclass as
+    ``config_class``, and ``vpcframe kind=name`` composes and builds it."""
     from hydra import compose, initialize_config_module
 
     from vpcframe.config.store import register_configs

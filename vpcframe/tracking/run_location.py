@@ -1,7 +1,6 @@
-"""Where a run with given overrides writes: its tracking URI, experiment and outputs folder,
-resolved exactly as ``vpcframe`` resolves them (the composed config's ``tracking.uri``,
-``tracking.experiment`` and ``paths.outputs``, with ``$MLFLOW_TRACKING_URI`` and the current
-folder). ``vpcframe-report paths.outputs=DIR`` uses it to find the store those runs used."""
+"""Where a run with given overrides writes (``tracking.uri``, ``tracking.experiment``,
+``paths.outputs``), resolved by composing vpcframe's config as a run does; for
+``vpcframe-report paths.outputs=DIR``."""
 
 from __future__ import annotations
 
@@ -23,12 +22,7 @@ class RunLocation:
 
 
 def run_location(overrides: Sequence[str] = ()) -> RunLocation:
-    """Compose vpcframe's config with ``overrides`` (``paths.outputs=...``, ``tracking.uri=...``,
-    ``tracking.experiment=...``) and read where a run would write.
-
-    Raises:
-        ValueError: an override of another key, or one that is not ``KEY=VALUE``.
-    """
+    """Where a run with ``overrides`` (of :data:`LOCATION_KEYS` only, else ``ValueError``) writes."""
     from hydra import compose, initialize_config_module
 
     from vpcframe.config.store import register_configs

@@ -224,7 +224,7 @@ def _package_dist(plugin_dist) -> None:
     pkg = root / "twins"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("from twins import good, bad  # noqa\n")
-    (pkg / "good.py").write_text(textwrap.dedent(TRAVEL_HEADING).replace("HeadingBands", "Good"))
+    (pkg / "good.py").write_text(textwrap.dedent(HEADING_BANDS).replace("HeadingBands", "Good"))
     (pkg / "bad.py").write_text("import a_dependency_that_is_not_installed\n")
 
 

@@ -3,8 +3,8 @@
 :func:`apply_plugin_switches` copies ``plugins.disable=[...]`` into ``$VPCFRAME_DISABLE_PLUGINS``
 (launched jobs inherit it); :func:`check_choices` fails an unknown choice (``strategy=locaton``)
 with the list and a "did you mean", a clashing one with the overrides that pick a side;
-``strategy.name=...`` is refused (the choice sets it). Hydra adds any ``+strategy.<key>=...`` to the composed config (the plugin's dataclass cannot
-refuse it), and rejects ``strategy.<key>=...`` with a hint to use ``+``. Neither says what the
+``strategy.name=...`` is refused (the choice sets it). Hydra adds any ``+strategy.<key>=...``
+to the composed config (the plugin's dataclass cannot refuse it), and rejects ``strategy.<key>=...`` with a hint to use ``+``. Neither says what the
 plugin accepts. :func:`check_overrides` composes the config the overrides select (each choice
 of a swept plugin group in turn) and, for every override of a plugin key
 (``dataset.*``, ``strategy.*``, ``extractor.*``, ``metrics.<name>.*``, with or without ``+`` /

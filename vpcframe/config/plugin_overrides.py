@@ -1,15 +1,16 @@
 """Checks of the command-line overrides that target plugin sections, made before Hydra composes.
 
-:func:`apply_plugin_switches` copies ``plugins.disable=[...]`` into ``$VPCFRAME_DISABLE_PLUGINS``
-(launched jobs inherit it); :func:`check_choices` fails an unknown choice (``strategy=locaton``)
-with the list and a "did you mean", a clashing one with the overrides that pick a side;
-``strategy.name=...`` is refused (the choice sets it). Hydra adds any ``+strategy.<key>=...``
-to the composed config (the plugin's dataclass cannot refuse it), and rejects
-``strategy.<key>=...`` with a hint to use ``+``. Neither says what the plugin accepts.
-:func:`check_overrides` composes the config the overrides select (each choice of a swept plugin
-group in turn) and, for every override of a plugin key (``dataset.*``, ``strategy.*``, ``extractor.*``, ``metrics.<name>.*``, with or without ``+`` /
-``++``), fails with :class:`~vpcframe.plugins.keys.UnknownPluginKeyError` naming the plugin,
-its distribution, the valid keys and the close ones, or with the plugin's
+:func:`apply_plugin_switches` copies ``plugins.disable=[...]`` into
+``$VPCFRAME_DISABLE_PLUGINS`` (launched jobs inherit it); :func:`check_choices` fails an unknown
+choice (``strategy=locaton``) with the list and a "did you mean", a clashing one with the
+overrides that pick a side; ``strategy.name=...`` is refused (the choice sets it). Hydra adds
+any ``+strategy.<key>=...`` to the composed config (the plugin's dataclass cannot refuse it),
+and rejects ``strategy.<key>=...`` with a hint to use ``+``. Neither says what the plugin
+accepts. :func:`check_overrides` composes the config the overrides select (each choice of a
+swept plugin group in turn) and, for every override of a plugin key (``dataset.*``,
+``strategy.*``, ``extractor.*``, ``metrics.<name>.*``, with or without ``+`` / ``++``), fails
+with :class:`~vpcframe.plugins.keys.UnknownPluginKeyError` naming the plugin, its distribution,
+the valid keys and the close ones, or with the plugin's
 :class:`~vpcframe.plugins.registry.PluginLoadError` when the chosen plugin is broken (so the
 load error wins over Hydra's ``Key 'K' is not in struct``).
 

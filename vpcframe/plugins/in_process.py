@@ -8,6 +8,9 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from vpcframe.plugins.contracts import PLUGIN_BASES
+from vpcframe.plugins.validity import check_plugin_class
+
 _NAME = re.compile(r"[a-z][a-z0-9_]*")
 _REGISTERED: dict[str, dict[str, type]] = {}
 _generation = 0
@@ -21,17 +24,15 @@ def register(kind: str, name: str, cls: type | None = None) -> Any:
         TypeError: ``cls`` is not a valid plugin of ``kind`` (its base class, a ``config_class``
             dataclass with defaults, the plugin API version): checked now, not at the first run.
     """
-    from vpcframe.plugins.registry import KINDS, _check_plugin
-
-    if kind not in KINDS:
-        raise ValueError(f"register: unknown plugin kind {kind!r}; kinds: {', '.join(KINDS)}")
+    if kind not in PLUGIN_BASES:
+        raise ValueError(f"register: unknown plugin kind {kind!r}; kinds: {', '.join(PLUGIN_BASES)}")
     if not _NAME.fullmatch(str(name)):
         raise ValueError(f"register: the name must be a lower-case identifier (letters, digits, _), "
                          f"got {name!r}")
 
     def add(target: type) -> type:
         global _generation
-        _check_plugin(kind, target)
+        check_plugin_class(kind, target)
         _REGISTERED.setdefault(kind, {})[name] = target
         _generation += 1
         return target

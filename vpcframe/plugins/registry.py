@@ -14,7 +14,6 @@ is judged afresh, in any order.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import importlib.metadata as metadata
 import sys
@@ -26,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from vpcframe.plugins import in_process
-from vpcframe.plugins.contracts import PLUGIN_BASES, PluginConfig
+from vpcframe.plugins.contracts import PluginConfig
 from vpcframe.plugins.errors import (  # noqa: F401  (re-exported: their historical home)
     PluginClashError,
     PluginError,
@@ -41,7 +40,7 @@ from vpcframe.plugins.switches import (
     normalize_dist,
     split_selector,
 )
-from vpcframe.plugins.version import PLUGIN_API_VERSION
+from vpcframe.plugins.validity import check_plugin_class as _check_plugin
 
 
 @dataclass(frozen=True)
@@ -66,34 +65,6 @@ def _dist_of(ep: metadata.EntryPoint) -> tuple[str, str]:
     if dist is None:
         return "unknown", "?"
     return dist.metadata["Name"] or "unknown", dist.version or "?"
-
-
-def _check_plugin(kind: str, obj: Any) -> None:
-    """Raise TypeError if ``obj`` is not a valid plugin class of ``kind``."""
-    base = PLUGIN_BASES[kind]
-    if not (isinstance(obj, type) and issubclass(obj, base)):
-        raise TypeError(f"{obj!r} is not a subclass of {base.__module__}.{base.__qualname__}")
-    config_class = getattr(obj, "config_class", None)
-    if not (
-        isinstance(config_class, type)
-        and dataclasses.is_dataclass(config_class)
-        and issubclass(config_class, PluginConfig)
-    ):
-        raise TypeError(f"{obj.__qualname__}.config_class must be a dataclass derived from PluginConfig")
-    try:
-        config_class()
-    except TypeError as exc:
-        raise TypeError(
-            f"{obj.__qualname__}.config_class() must be constructible with no arguments "
-            f"(give every field a default): {exc}"
-        ) from exc
-    declared = getattr(obj, "plugin_api_version", None)
-    if declared is not None and declared != PLUGIN_API_VERSION:
-        raise TypeError(
-            f"{obj.__qualname__} declares plugin_api_version={declared!r}, but this vpcframe "
-            f"provides plugin API version {PLUGIN_API_VERSION}; install a vpcframe with plugin "
-            f"API {declared!r} or a release of the plugin written for API {PLUGIN_API_VERSION}"
-        )
 
 
 def _load_isolated(ep: metadata.EntryPoint) -> Any:

@@ -15,6 +15,7 @@ _NAME = re.compile(r"[a-z][a-z0-9_]*")
 _REGISTERED: dict[str, dict[str, type]] = {}
 _generation = 0
 
+
 def register(kind: str, name: str, cls: type | None = None) -> Any:
     """Register ``cls`` as the ``kind`` plugin ``name`` for this process and return it; without
     ``cls``, return a class decorator doing the same.
@@ -39,15 +40,18 @@ def register(kind: str, name: str, cls: type | None = None) -> Any:
 
     return add if cls is None else add(cls)
 
+
 def registered(kind: str) -> dict[str, type]:
     """The classes registered in-process for ``kind``, by name."""
     return dict(_REGISTERED.get(kind, {}))
+
 
 def unregister(kind: str, name: str) -> None:
     """Forget an in-process registration (no error when there is none)."""
     global _generation
     if _REGISTERED.get(kind, {}).pop(name, None) is not None:
         _generation += 1
+
 
 def generation() -> int:
     """A counter raised by every (un)registration: a registry rescans when it changed."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from vpcframe.plugins.errors import selector
 from vpcframe.plugins.registry import KINDS, PluginClashError, PluginInfo, get_registry
 from vpcframe.plugins.switches import DISABLE_ENV
 
@@ -17,8 +18,7 @@ def plugin_status(info: PluginInfo) -> str:
         return f"disabled ({DISABLE_ENV} / plugins.disable)"
     status = "ok" if info.ok else f"broken: {info.error}"
     if info.clash:
-        kind_choice = f"metrics=[...,{info.clash}]" if info.kind == "metric" else f"{info.kind}={info.clash}"
-        status += f"; name clash: select with {kind_choice}"
+        status += f"; name clash: select with {selector(info.kind, info.clash)}"
     return status
 
 

@@ -22,11 +22,13 @@ endif
 
 .PHONY: setup run test test-long lint bench clean-outputs
 
-$(STAMP): pyproject.toml plugins/vpcframe-xy-kmeans/pyproject.toml plugins/vpcframe-example/pyproject.toml
+$(STAMP): pyproject.toml plugins/vpcframe-xy-kmeans/pyproject.toml plugins/vpcframe-example/pyproject.toml \
+		plugins/vpcframe-optuna-sweeper/pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# torch is admitted as a range (<=2.14.1) so pip takes the wheels on local disk.
-	$(BIN)/python -m pip install --quiet -e '.[dev]' -e plugins/vpcframe-xy-kmeans -e plugins/vpcframe-example
+	$(BIN)/python -m pip install --quiet -e '.[dev]' -e plugins/vpcframe-xy-kmeans -e plugins/vpcframe-example \
+		-e plugins/vpcframe-optuna-sweeper
 	@echo '$(CURDIR)' > $(STAMP)
 
 setup: $(STAMP)

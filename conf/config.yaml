@@ -23,5 +23,8 @@ hydra:
     name: vpcframe
     chdir: false
   callbacks:
+    # a SLURM request the partition cannot satisfy fails here, before the parent run exists
+    slurm_preflight:
+      _target_: vpcframe.cli.slurm_preflight.SlurmPreflightCallback
     mlflow_sweep:
       _target_: vpcframe.tracking.sweep.MlflowSweepCallback

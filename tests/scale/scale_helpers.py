@@ -33,3 +33,53 @@ def run_vpcframe(args: list[str], outputs: Path, cache: Path, env: dict[str, str
 def check(proc: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
     assert proc.returncode == 0, proc.stdout[-4000:] + "\n--- stderr ---\n" + proc.stderr[-6000:]
     return proc
+
+
+class Started:
+    """A ``vpcframe`` process started in the background (:func:`start_vpcframe`)."""
+
+    def __init__(self, proc: subprocess.Popen, out: Path, err: Path) -> None:
+        self.proc, self._out, self._err = proc, out, err
+
+    @property
+    def stdout(self) -> str:
+        return self._out.read_text(errors="replace")
+
+    @property
+    def stderr(self) -> str:
+        return self._err.read_text(errors="replace")
+
+    def wait_for(self, pattern: str, timeout: float = 600.0) -> None:
+        """Block until the regex ``pattern`` appears in stdout or stderr."""
+        import re
+        import time
+
+        deadline, rx = time.monotonic() + timeout, re.compile(pattern, flags=re.M)
+        while time.monotonic() < deadline:
+            if rx.search(self.stdout) or rx.search(self.stderr):
+                return
+            if self.proc.poll() is not None:
+                raise AssertionError(f"ended (rc={self.proc.returncode}) before {pattern!r}:\n"
+                                     f"{self.stdout[-3000:]}\n--- stderr ---\n{self.stderr[-3000:]}")
+            time.sleep(0.2)
+        self.proc.kill()
+        raise AssertionError(f"{pattern!r} not seen in {timeout} s:\n{self.stdout[-3000:]}")
+
+    def finish(self, timeout: float = 900.0) -> int:
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            raise
+
+
+def start_vpcframe(args: list[str], outputs: Path, cache: Path, name: str = "run",
+                   env: dict[str, str] | None = None) -> Started:
+    """:func:`run_vpcframe` in the background; stdout / stderr in ``outputs.parent/<name>.*``."""
+    env = {k: v for k, v in (env or os.environ).items() if k != "MLFLOW_TRACKING_URI"}
+    outputs.mkdir(parents=True, exist_ok=True)
+    out, err = outputs.parent / f"{name}.stdout", outputs.parent / f"{name}.stderr"
+    cmd = [VPCFRAME, *args, f"paths.outputs={outputs}", f"paths.cache={cache}"]
+    proc = subprocess.Popen(cmd, stdout=out.open("w"), stderr=err.open("w"), env=env,
+                            cwd=outputs.parent)
+    return Started(proc, out, err)

@@ -26,6 +26,7 @@ from vpcframe.tracking import names
 from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.params import flatten_config, job_run_name
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
+from vpcframe.tracking.slurm import slurm_tags
 
 log = logging.getLogger("vpcframe")
 
@@ -71,7 +72,7 @@ def run_job(cfg: DictConfig) -> float | None:
                 experiment=str(cfg.tracking.experiment),
                 run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
                 tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
-                      CONFIG_HASH_TAG: digest},
+                      CONFIG_HASH_TAG: digest, **slurm_tags()},  # slurm.job_id... under SLURM
                 parent_run_id=parent_run_id_from_env(),
                 artifact_location=cfg.tracking.artifact_location,
             )
@@ -147,7 +148,11 @@ def main() -> None:
     try:
         _hydra_entry()
     except signals.JobInterrupted as exc:
-        signals.report_and_exit(exc, "(MLflow run ended KILLED, job folder marked INTERRUPTED)")
+        # In a sweep: its parent run ends KILLED and the line says what its jobs did (#23).
+        from vpcframe.tracking.sweep import end_after_signal
+
+        detail = end_after_signal()
+        signals.report_and_exit(exc, detail or "(MLflow run ended KILLED, job folder marked INTERRUPTED)")
 
 
 if __name__ == "__main__":

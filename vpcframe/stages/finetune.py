@@ -16,6 +16,7 @@ from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import Extractor
 from vpcframe.training import checkpoints
 from vpcframe.training.data import PlaceDataModule
+from vpcframe.training.env_callbacks import callbacks_from_env
 from vpcframe.training.module import PlaceClassifier
 
 log = logging.getLogger(__name__)
@@ -71,7 +72,8 @@ def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
         num_sanity_val_steps=0,
         limit_val_batches=1.0 if has_val else 0,
         logger=logger if logger is not None else False,
-        callbacks=[checkpoint, *extra_callbacks],
+        # + callbacks a sweeper asked this job for (the Optuna sweeper's pruning reporter)
+        callbacks=[checkpoint, *extra_callbacks, *callbacks_from_env()],
         default_root_dir=str(job_dir),
         enable_model_summary=False,
     )

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from vpcframe.tracking import names
+from vpcframe.tracking import names, sweep_summary
 from vpcframe.tracking.redact import secrets_of_command_line
 
 if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
@@ -22,6 +22,9 @@ log = logging.getLogger(__name__)
 
 #: Longest run name MLflow's SQL stores keep (``VARCHAR(250)``; PostgreSQL rejects longer ones).
 MAX_RUN_NAME_LENGTH = 250
+
+#: The sweep callback whose parent run is open in this process (for :func:`end_after_signal`).
+_OPEN: list[MlflowSweepCallback] = []
 
 
 class MlflowSweepCallback(Callback):
@@ -47,6 +50,7 @@ class MlflowSweepCallback(Callback):
 
     def __init__(self) -> None:
         self._run: JobRun | None = None
+        self._expected: int | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         # Hydra turns a callback's exception into a warning and runs the jobs anyway (without
@@ -73,6 +77,8 @@ class MlflowSweepCallback(Callback):
         )
         run.log_params({"sweep.overrides": overrides or "(none)"})
         self._run = run
+        _OPEN[:] = [self]
+        self._expected = sweep_summary.expected_jobs(config)  # for the line after a signal
         os.environ[SWEEP_PARENT_ENV] = run.run_id
         atexit.register(self._end, aborted=True)
         log.info("MLflow parent run %s for this sweep", run.run_id)
@@ -96,17 +102,27 @@ class MlflowSweepCallback(Callback):
         log.info("sweep report (logged to parent run %s under report/, files in %s):\n%s",
                  run_id, report.files[0].parent, report.text)
 
-    def _end(self, aborted: bool) -> None:
+    def _end(self, aborted: bool, signalled: bool = False) -> str | None:
+        """End the parent run; after a signal (``signalled``) KILLED, returning the line that
+        says what the jobs did (:mod:`vpcframe.tracking.sweep_summary`)."""
         if self._run is None:
-            return
+            return None
         from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
 
         run, self._run = self._run, None
+        _OPEN.clear()
         os.environ.pop(SWEEP_PARENT_ENV, None)
         children = run.client.search_runs(
             [run.experiment_id], filter_string=f"tags.`{names.PARENT_RUN_TAG}` = '{run.run_id}'"
         )
-        run.end(sweep_status(aborted, [child.info.status for child in children]))
+        run.end("KILLED" if signalled else sweep_status(aborted, [child.info.status for child in children]))
+        return sweep_summary.describe(children, self._expected, run.run_id) if signalled else None
+
+
+def end_after_signal() -> str | None:
+    """A signal stopped this process's sweep (vpcframe.cli.app): end its parent run KILLED and
+    return the line naming what its jobs did; ``None`` when no sweep is open here."""
+    return _OPEN[0]._end(aborted=True, signalled=True) if _OPEN else None
 
 
 def sweep_status(aborted: bool, children: list[str]) -> str:

@@ -146,7 +146,7 @@ def slurm_conf_text(folder: Path, host: str, cpus: int, memory_mb: int) -> str:
     """A slurm.conf for one local node, no cgroups, no accounting, state under ``folder``."""
     return "\n".join([
         "ClusterName=local",
-        f"SlurmctldHost={host}",
+        f"SlurmctldHost={host}(127.0.0.1)",  # clients and slurmd reach slurmctld on loopback
         "SlurmUser=root",
         "SlurmdUser=root",
         "AuthType=auth/munge",
@@ -159,6 +159,8 @@ def slurm_conf_text(folder: Path, host: str, cpus: int, memory_mb: int) -> str:
         "JobAcctGatherType=jobacct_gather/none",
         "AccountingStorageType=accounting_storage/none",
         "MailProg=/bin/true",
+        # bind the daemons to the address the node resolves to (NodeAddr, loopback), not all
+        "CommunicationParameters=NoInAddrAny,NoCtldInAddrAny",
         "ReturnToService=2",
         f"StateSaveLocation={folder}/state",
         f"SlurmdSpoolDir={folder}/spool",
@@ -168,7 +170,7 @@ def slurm_conf_text(folder: Path, host: str, cpus: int, memory_mb: int) -> str:
         f"SlurmdLogFile={folder}/slurmd.log",
         f"SlurmctldPort={free_port()}",
         f"SlurmdPort={free_port()}",
-        f"NodeName={host} CPUs={cpus} RealMemory={memory_mb} State=UNKNOWN",
+        f"NodeName={host} NodeAddr=127.0.0.1 CPUs={cpus} RealMemory={memory_mb} State=UNKNOWN",
         "PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP",
         "",
     ])

@@ -40,6 +40,13 @@ def test_two_job_sweep_on_a_real_slurm_cluster(slurm_cluster, tmp_path, shared_c
     shown = subprocess.run(["scontrol", "show", "job", next(iter(ids))], capture_output=True,
                            text=True, env=slurm_cluster.env, timeout=30)
     assert shown.returncode == 0 and f"Partition={slurm_cluster.partition}" in shown.stdout
+    # each child run is tagged with its SLURM job, array task and node
+    tasks = sorted(r.data.tags["slurm.array_task_id"] for r in sweep.children)
+    assert tasks == ["0", "1"], [r.data.tags for r in sweep.children]
+    for run in sweep.children:
+        assert run.data.tags["slurm.job_id"] in ids or run.data.tags["slurm.array_job_id"] in {
+            i.split("_")[0] for i in ids}
+        assert run.data.tags["slurm.node"] and run.data.tags["slurm.partition"] == slurm_cluster.partition
 
 
 @pytest.mark.slow

@@ -23,8 +23,9 @@ hydra:
     name: vpcframe
     chdir: false
   callbacks:
-    # a SLURM request the partition cannot satisfy fails here, before the parent run exists
-    slurm_preflight:
-      _target_: vpcframe.cli.slurm_preflight.SlurmPreflightCallback
+    # SLURM launchers: a request the partition cannot satisfy fails here, before the parent
+    # run exists; a signal to this process cancels the array (vpcframe/cli/slurm_cancel.py)
+    slurm:
+      _target_: vpcframe.cli.slurm_preflight.SlurmSweepCallback
     mlflow_sweep:
       _target_: vpcframe.tracking.sweep.MlflowSweepCallback

@@ -75,3 +75,38 @@ def test_an_oversized_slurm_request_fails_in_one_line_before_submission(
         client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
         exp = client.get_experiment_by_name("vpcframe")
         assert exp is None or not client.search_runs([exp.experiment_id])
+
+
+@pytest.mark.slow
+@pytest.mark.slurm
+def test_sigterm_to_the_submitter_cancels_the_array_and_ends_every_run_killed(
+        slurm_cluster, tmp_path, shared_cache):
+    import signal
+    import time
+
+    from mlflow_checks import only_sweep
+    from scale_helpers import start_vpcframe
+
+    outputs = tmp_path / "outputs"
+    args = ["-m", *TINY, "seed=0,1,2", "hydra/launcher=slurm_cpu",
+            "hydra.launcher.partition=debug", "hydra.launcher.cpus_per_task=1", "hydra.launcher.mem_gb=1",
+            "hydra.launcher.timeout_min=30", "hydra.launcher.array_parallelism=1",
+            "trainer.num_threads=1", "trainer.max_epochs=50"]
+    job = start_vpcframe(args, outputs, shared_cache, env=slurm_cluster.env)
+    deadline = time.monotonic() + 600
+    while not any("Loading `train_dataloader`" in p.read_text(errors="replace")
+                  for p in outputs.glob("multiruns/*/*/.submitit/*/*_log.err")):
+        assert job.proc.poll() is None and time.monotonic() < deadline, job.stderr[-3000:]
+        time.sleep(0.5)
+    job.proc.send_signal(signal.SIGTERM)
+    assert job.finish(timeout=180) == 143, job.stderr[-3000:]
+
+    queued = subprocess.run(["squeue", "-h"], capture_output=True, text=True, env=slurm_cluster.env,
+                            timeout=30)
+    assert queued.stdout.strip() == "", queued.stdout  # nothing left queued or running
+    sweep = only_sweep(f"sqlite:///{outputs}/mlflow.db")
+    assert sweep.parent.info.status == "KILLED"
+    statuses = [r.info.status for r in sweep.children]
+    assert statuses and all(s == "KILLED" for s in statuses), statuses  # the started task(s)
+    lines = [ln for ln in job.stderr.splitlines() if ln.startswith("vpcframe:")]
+    assert len(lines) == 1 and "KILLED" in lines[0] and "never started" in lines[0], job.stderr[-3000:]

@@ -1,7 +1,7 @@
 """Check a SLURM launcher's request against its partition before anything is submitted.
 
 A request no node of the partition can satisfy is accepted by ``sbatch`` and then waits
-forever (``Reason=PartitionConfig``). :class:`SlurmPreflightCallback` (``hydra.callbacks``,
+forever (``Reason=PartitionConfig``). :class:`SlurmSweepCallback` (``hydra.callbacks``,
 before the sweep's parent run is created) reads the partition with ``scontrol show partition``
 and its nodes with ``sinfo`` and stops the sweep with one line naming the key, e.g.
 ``vpcframe: error: hydra.launcher.cpus_per_task=4 > 2 CPUs on partition debug``. Checked:
@@ -134,9 +134,10 @@ def is_slurm_launcher(launcher: Any) -> bool:
     return str(launcher.get("_target_", "")).endswith("SlurmLauncher")
 
 
-class SlurmPreflightCallback(Callback):
-    """``on_multirun_start``: :func:`check_request` for a SLURM launcher; a failure stops the
-    sweep with one line (SystemExit, so that Hydra does not run the jobs anyway)."""
+class SlurmSweepCallback(Callback):
+    """``on_multirun_start`` of a sweep on a SLURM launcher: :func:`check_request` (a failure
+    stops the sweep with one line, SystemExit, so that Hydra does not run the jobs anyway), then
+    :func:`vpcframe.cli.slurm_cancel.cancel_on_signal`."""
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
         launcher = config.hydra.launcher
@@ -147,3 +148,9 @@ class SlurmPreflightCallback(Callback):
             check_request(launcher, part)
         except (PreflightError, subprocess.TimeoutExpired) as exc:
             raise SystemExit(f"vpcframe: error: {exc}") from exc
+        from pathlib import Path
+
+        from vpcframe.cli.slurm_cancel import cancel_on_signal
+
+        folder = Path(str(launcher.get("submitit_folder", ""))).parent  # <sweep dir>/.submitit/%j
+        cancel_on_signal(folder if folder.name == ".submitit" else Path(str(config.hydra.sweep.dir)) / ".submitit")

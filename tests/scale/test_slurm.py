@@ -47,7 +47,8 @@ def test_a_request_that_fits_passes():
 @pytest.mark.slow
 @pytest.mark.slurm
 @pytest.mark.parametrize("override,expected", [
-    ("hydra.launcher.cpus_per_task={big}", "hydra.launcher.cpus_per_task={big} > {cpus} CPUs on partition debug"),
+    ("hydra.launcher.cpus_per_task={big}",
+     "hydra.launcher.cpus_per_task={big} > {cpus} CPUs on partition debug"),
     ("hydra.launcher.mem_gb=100000", "hydra.launcher.mem_gb=100000 > "),
     ("hydra.launcher.partition=nosuch", "hydra.launcher.partition=nosuch: no such partition"),
 ])

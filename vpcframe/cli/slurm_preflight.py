@@ -153,4 +153,6 @@ class SlurmSweepCallback(Callback):
         from vpcframe.cli.slurm_cancel import cancel_on_signal
 
         folder = Path(str(launcher.get("submitit_folder", ""))).parent  # <sweep dir>/.submitit/%j
-        cancel_on_signal(folder if folder.name == ".submitit" else Path(str(config.hydra.sweep.dir)) / ".submitit")
+        if folder.name != ".submitit":
+            folder = Path(str(config.hydra.sweep.dir)) / ".submitit"
+        cancel_on_signal(folder)

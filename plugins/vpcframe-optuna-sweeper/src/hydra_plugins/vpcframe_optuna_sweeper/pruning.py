@@ -4,8 +4,10 @@ to the job's Optuna trial and stops the fit when the study's pruner says so.
 The job runs in another process (joblib, submitit, SLURM) or, with the basic launcher, in the
 sweeper's. The sweeper writes ``<sweep dir>/.optuna/trial-<number>.json`` (storage URL, study,
 trial id, monitored metric, pruner) and sets, for that job only (``hydra.job.env_set``),
-``VPCFRAME_OPTUNA_TRIAL`` to its path and ``VPCFRAME_TRAINER_CALLBACKS`` to this class, which
-vpcframe's trainer adds (:mod:`vpcframe.training.env_callbacks`).
+``VPCFRAME_OPTUNA_TRIAL`` to its path and ``VPCFRAME_TRAINER_CALLBACKS`` to
+:func:`make_reporter`, whose callback vpcframe's trainer adds
+(:mod:`vpcframe.training.env_callbacks`). Lightning is imported only there: Hydra imports
+this module whenever it scans its plugins (``vpcframe --help`` too).
 
 A pruned trial stops training at the end of that epoch (``trainer.should_stop``); the job goes
 on as usual (the best checkpoint so far is evaluated), so its MLflow run ends FINISHED, with the
@@ -19,8 +21,6 @@ import logging
 import os
 from pathlib import Path
 from typing import Any
-
-import pytorch_lightning as pl
 
 from hydra_plugins.vpcframe_optuna_sweeper.study import PRUNED_EPOCH_ATTR, make_pruner
 
@@ -41,9 +41,17 @@ def write_trial_file(path: Path, storage: str, study_name: str, trial: Any, moni
     return path
 
 
-class TrialReporter(pl.Callback):
+def make_reporter() -> Any:
+    """A :class:`TrialReporter` callback for the trial named by ``$VPCFRAME_OPTUNA_TRIAL``."""
+    import pytorch_lightning as pl
+
+    return type("TrialReporter", (TrialReporter, pl.Callback), {})()
+
+
+class TrialReporter:
     """Reports ``monitor`` (``-val/loss``: the negated validation loss) at each validation end
-    (step = epoch) on global rank 0; prunes as described in the module docstring."""
+    (step = epoch) on global rank 0; prunes as described in the module docstring. Mixed with
+    ``pytorch_lightning.Callback`` by :func:`make_reporter`."""
 
     def __init__(self) -> None:
         self.spec = json.loads(Path(os.environ[TRIAL_ENV]).read_text())
@@ -65,7 +73,7 @@ class TrialReporter(pl.Callback):
             pruner=make_pruner(self.spec["pruner"]["name"], self.spec["pruner"]["args"]))
         return optuna.trial.Trial(study, int(self.spec["trial_id"]))
 
-    def on_validation_end(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
+    def on_validation_end(self, trainer: Any, pl_module: Any) -> None:
         if trainer.sanity_checking or trainer.global_rank != 0:
             return
         value = trainer.callback_metrics.get(self.metric)

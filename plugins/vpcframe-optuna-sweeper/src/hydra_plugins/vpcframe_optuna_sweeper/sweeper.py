@@ -22,17 +22,16 @@ from typing import Any, List
 from hydra.core.plugins import Plugins
 from hydra.plugins.sweeper import Sweeper
 from hydra.types import HydraContext, TaskFunction
-from omegaconf import DictConfig, OmegaConf
-
 from hydra_plugins.vpcframe_optuna_sweeper import study as studies
 from hydra_plugins.vpcframe_optuna_sweeper.pruning import TRIAL_ENV, write_trial_file
 from hydra_plugins.vpcframe_optuna_sweeper.space import as_override, parse_space
+from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
 
 #: The core's hook (vpcframe.training.env_callbacks) and the callback it adds to the trainer.
 CALLBACKS_ENV = "VPCFRAME_TRAINER_CALLBACKS"
-REPORTER = "hydra_plugins.vpcframe_optuna_sweeper.pruning:TrialReporter"
+REPORTER = "hydra_plugins.vpcframe_optuna_sweeper.pruning:make_reporter"
 
 
 class VpcOptunaSweeper(Sweeper):
@@ -66,6 +65,10 @@ class VpcOptunaSweeper(Sweeper):
         if in_process and int(self.options.n_jobs) > 1:
             log.warning("hydra.sweeper.n_jobs=%s: the basic launcher runs jobs in this process, one "
                         "at a time (use hydra/launcher=joblib for trials in parallel)", self.options.n_jobs)
+        if not in_process:  # a signal here raises JobInterrupted in this (main) thread
+            from vpcframe.cli import signals
+
+            signals.install()
         heartbeat = threading.Thread(target=self._beat, daemon=True)
         heartbeat.start()
         try:

@@ -23,9 +23,9 @@ hydra:
     name: vpcframe
     chdir: false
   callbacks:
-    # SLURM launchers: a request the partition cannot satisfy fails here, before the parent
-    # run exists; a signal to this process cancels the array (vpcframe/cli/slurm_cancel.py)
-    slurm:
-      _target_: vpcframe.cli.slurm_preflight.SlurmSweepCallback
+    # before the parent run exists: the sweeper's options, and a SLURM request the partition
+    # cannot satisfy, fail here; a signal then cancels the array (vpcframe/cli/slurm_cancel.py)
+    preflight:
+      _target_: vpcframe.cli.slurm_preflight.SweepPreflightCallback
     mlflow_sweep:
       _target_: vpcframe.tracking.sweep.MlflowSweepCallback

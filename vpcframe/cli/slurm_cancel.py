@@ -2,7 +2,7 @@
 
 submitit's launcher waits for the array in the submitting process; killed there, it used to
 leave the array queued and the sweep's parent run RUNNING. :func:`cancel_on_signal` (installed
-by :class:`~vpcframe.cli.slurm_preflight.SlurmSweepCallback` for SLURM launchers) makes the first
+by :class:`~vpcframe.cli.slurm_preflight.SweepPreflightCallback` for SLURM launchers) makes the first
 signal
 
 1. send SIGINT to the array's running tasks (``scancel --signal=INT``: vpcframe's job handler

@@ -1,7 +1,7 @@
 """Check a SLURM launcher's request against its partition before anything is submitted.
 
 A request no node of the partition can satisfy is accepted by ``sbatch`` and then waits
-forever (``Reason=PartitionConfig``). :class:`SlurmSweepCallback` (``hydra.callbacks``,
+forever (``Reason=PartitionConfig``). :class:`SweepPreflightCallback` (``hydra.callbacks``,
 before the sweep's parent run is created) reads the partition with ``scontrol show partition``
 and its nodes with ``sinfo`` and stops the sweep with one line naming the key, e.g.
 ``vpcframe: error: hydra.launcher.cpus_per_task=4 > 2 CPUs on partition debug``. Checked:
@@ -134,12 +134,22 @@ def is_slurm_launcher(launcher: Any) -> bool:
     return str(launcher.get("_target_", "")).endswith("SlurmLauncher")
 
 
-class SlurmSweepCallback(Callback):
-    """``on_multirun_start`` of a sweep on a SLURM launcher: :func:`check_request` (a failure
-    stops the sweep with one line, SystemExit, so that Hydra does not run the jobs anyway), then
-    :func:`vpcframe.cli.slurm_cancel.cancel_on_signal`."""
+class SweepPreflightCallback(Callback):
+    """``on_multirun_start``, before the sweep's parent run is created: a sweeper class with a
+    static ``preflight(config)`` (hydra/sweeper=vpc_optuna) checks its options; for a SLURM
+    launcher, :func:`check_request`, then :func:`vpcframe.cli.slurm_cancel.cancel_on_signal`.
+    A failure stops the sweep with one line (SystemExit: Hydra would run the jobs anyway)."""
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
+        from hydra.utils import get_class
+
+        check = getattr(get_class(str(config.hydra.sweeper._target_)), "preflight", None)
+        try:
+            if check is not None:
+                check(config)
+        except Exception as exc:
+            text = str(exc) if str(exc).startswith("vpcframe:") else f"vpcframe: error: {exc}"
+            raise SystemExit(text) from exc
         launcher = config.hydra.launcher
         if not is_slurm_launcher(launcher):
             return

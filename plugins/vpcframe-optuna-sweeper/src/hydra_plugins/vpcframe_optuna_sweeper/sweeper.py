@@ -37,6 +37,13 @@ REPORTER = "hydra_plugins.vpcframe_optuna_sweeper.pruning:make_reporter"
 class VpcOptunaSweeper(Sweeper):
     """See the module docstring and :class:`~.config.VpcOptunaSweeperConf` for the keys."""
 
+    @staticmethod
+    def preflight(config: DictConfig) -> None:
+        """Check ``hydra.sweeper`` and the search space before the sweep's parent run exists
+        (vpcframe's ``SweepPreflightCallback``); raises a one-line error."""
+        studies.check_options(config.hydra.sweeper)
+        parse_space(config.hydra.sweeper.params, list(config.hydra.overrides.task))
+
     def __init__(self, **options: Any) -> None:
         self.options = OmegaConf.create(options)
         studies.check_options(self.options)

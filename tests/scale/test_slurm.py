@@ -92,11 +92,11 @@ def test_sigterm_to_the_submitter_cancels_the_array_and_ends_every_run_killed(
     args = ["-m", *TINY, "seed=0,1,2", "hydra/launcher=slurm_cpu",
             "hydra.launcher.partition=debug", "hydra.launcher.cpus_per_task=1", "hydra.launcher.mem_gb=1",
             "hydra.launcher.timeout_min=30", "hydra.launcher.array_parallelism=1",
-            "trainer.num_threads=1", "trainer.max_epochs=50"]
+            "trainer.num_threads=1", "trainer.max_epochs=1000"]
     job = start_vpcframe(args, outputs, shared_cache, env=slurm_cluster.env)
     deadline = time.monotonic() + 600
-    while not any("Loading `train_dataloader`" in p.read_text(errors="replace")
-                  for p in outputs.glob("multiruns/*/*/.submitit/*/*_log.err")):
+    while not any("[5/7] fine-tune" in p.read_text(errors="replace")  # the first task is training
+                  for p in outputs.glob("multiruns/*/*/.submitit/*/*_log.out")):
         assert job.proc.poll() is None and time.monotonic() < deadline, job.stderr[-3000:]
         time.sleep(0.5)
     job.proc.send_signal(signal.SIGTERM)

@@ -23,12 +23,12 @@ endif
 .PHONY: setup run test test-long lint bench clean-outputs
 
 $(STAMP): pyproject.toml plugins/vpcframe-synthetic/pyproject.toml plugins/vpcframe-xy-kmeans/pyproject.toml \
-		plugins/vpcframe-example/pyproject.toml
+		plugins/vpcframe-example/pyproject.toml plugins/vpcframe-optuna-sweeper/pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# torch is admitted as a range (<=2.14.1) so pip takes the wheels on local disk.
 	$(BIN)/python -m pip install --quiet -e '.[dev]' -e plugins/vpcframe-synthetic \
-		-e plugins/vpcframe-xy-kmeans -e plugins/vpcframe-example
+		-e plugins/vpcframe-xy-kmeans -e plugins/vpcframe-example -e plugins/vpcframe-optuna-sweeper
 	@echo '$(CURDIR)' > $(STAMP)
 
 setup: $(STAMP)

@@ -35,6 +35,7 @@ from vpcframe.plugins.registry import PluginRegistry, get_registry
 from vpcframe.stages.finetune import apply_num_threads
 from vpcframe.stages.labelling import match_test_images
 from vpcframe.stages.sessions import load_sessions
+from vpcframe.strategies.class_target import ClassTargetConfig, with_class_target
 from vpcframe.tracking.mlflow_run import JobRun
 from vpcframe.tracking.progress import StageClock
 from vpcframe.types import Session
@@ -82,7 +83,9 @@ def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> Expe
         raise ValueError("metrics: select at least one metric plugin, e.g. metrics=[sr,loss]")
     parts = ExperimentParts(
         dataset=registry.create("dataset", cfg.dataset),
-        strategy=registry.create("strategy", cfg.strategy),
+        # class_target.n_classes set: the strategy's K (or M, img_max) is searched (#26).
+        strategy=with_class_target(registry.create("strategy", cfg.strategy),
+                                   _section(cfg, "class_target", ClassTargetConfig)),
         extractor=registry.create("extractor", cfg.extractor),
         metrics={key: registry.create("metric", node) for key, node in cfg.metrics.items()},
         gt=_section(cfg, "gt", GroundTruthConfig),

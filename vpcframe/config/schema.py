@@ -238,6 +238,10 @@ class RootConfig:
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     plots: PlotsConfig = field(default_factory=PlotsConfig)
     discovery: DiscoveryConfig = field(default_factory=DiscoveryConfig)
+    # class_target.*: run the strategy at a number of classes; typed and checked by
+    # vpcframe.strategies.class_target.ClassTargetConfig (kept out of this module's imports).
+    class_target: Dict[str, Any] = field(default_factory=lambda: {
+        "n_classes": None, "tolerance": 0.02, "max_partitions": 12, "param": None})
     # Plugin sections: their schema is the plugin's own dataclass, chosen by the config group.
     dataset: Any = None
     strategy: Any = None

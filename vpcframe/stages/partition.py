@@ -45,7 +45,9 @@ def partition_training(strategy: Strategy, poses: Poses, features: np.ndarray | 
         raw = strategy.partition(poses, features, seed)
     labels = check_labels(raw, len(poses), strategy.config.name)
     sizes = np.bincount(labels).astype(np.int64)
-    return Partition(labels=labels, class_sizes=sizes, stats=partition_stats(labels))
+    stats = partition_stats(labels)
+    stats.update(getattr(strategy, "search_stats", {}))  # class_target's value found (#26)
+    return Partition(labels=labels, class_sizes=sizes, stats=stats)
 
 
 def partition_table(session: Session, labels: np.ndarray) -> pd.DataFrame:

@@ -53,6 +53,8 @@ class AdaptiveCellsConfig(StrategyConfig):
     sector_cost_m: float = 10.0
     #: Count fields that must not exceed the number of training images.
     at_most_images: ClassVar[tuple[str, ...]] = ("img_min",)
+    #: ``class_target`` searches the split threshold; a larger one, fewer classes.
+    class_count_knob: ClassVar[tuple[str, int]] = ("img_max", -1)
 
     def __post_init__(self) -> None:
         check_int(key("img_max"), self.img_max, 1)

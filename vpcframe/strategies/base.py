@@ -54,6 +54,8 @@ class CountConfig(StrategyConfig):
     K: int = 50
     #: Count fields that must not exceed the number of training images (a subclass adds its own).
     at_most_images: ClassVar[tuple[str, ...]] = ("K",)
+    #: The parameter ``class_target`` searches, and +1: more classes as it grows.
+    class_count_knob: ClassVar[tuple[str, int]] = ("K", 1)
 
     def __post_init__(self) -> None:
         check_int(key("K"), self.K, 1)

@@ -49,6 +49,8 @@ class GridHeadingConfig(StrategyConfig):
     alpha: float = 30.0
     min_images: int = 2
     small_classes: str = "merge"
+    #: ``class_target`` searches the cell side; larger cells, fewer classes.
+    class_count_knob: ClassVar[tuple[str, int]] = ("M", -1)
 
     def __post_init__(self) -> None:
         check_real(key("M"), self.M, 0.0, low_open=True)

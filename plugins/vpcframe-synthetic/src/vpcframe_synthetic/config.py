@@ -29,14 +29,14 @@ class SyntheticConfig(DatasetConfig):
     """Config of ``dataset=synthetic``: a procedural campus driven twice.
 
     Attributes:
-        preset: world size, ``tiny`` | ``default`` | ``nclt_scale`` (see ``presets.py``).
+        preset: the world, ``tiny`` | ``default`` | ``revisits`` | ``nclt_scale`` (``presets.py``).
         world_seed: seed of the campus, the routes and the camera noise.
         render_width, render_height: size of the rendered (upright) images in pixels; the
             loader resizes them to the extractor's square input.
         hfov_deg: horizontal field of view of the camera (degrees).
         train_date, test_date: session dates (folder names, ``YYYY-MM-DD``, distinct).
         train_weather, test_weather: weather presets (``cloudy_bare``, ``sunny_foliage``,
-            ``snow_bare``, ``dusk_foliage``).
+            ``snow_bare``, ``dusk_foliage``); ``None``: the preset's (``presets.py``).
         train_images, test_images, blocks_x, blocks_y: optional overrides of the preset's
             sizes (``None`` keeps the preset's).
         camera_hz: optional override of the preset's image rate (Hz of simulated time).
@@ -51,8 +51,8 @@ class SyntheticConfig(DatasetConfig):
     hfov_deg: float = 70.0
     train_date: str = "2012-03-31"
     test_date: str = "2012-08-04"
-    train_weather: str = "cloudy_bare"
-    test_weather: str = "sunny_foliage"
+    train_weather: Optional[str] = None
+    test_weather: Optional[str] = None
     train_images: Optional[int] = None
     test_images: Optional[int] = None
     blocks_x: Optional[int] = None
@@ -74,6 +74,11 @@ class SyntheticConfig(DatasetConfig):
             raise ValueError(
                 f"dataset.train_date and dataset.test_date must differ (both {self.train_date!r}):"
                 " each session is stored under its date")
+        preset = PRESETS[self.preset]  # None: the preset's season (cloudy_bare, sunny_foliage)
+        if self.train_weather is None:
+            self.train_weather = preset.train_weather
+        if self.test_weather is None:
+            self.test_weather = preset.test_weather
         check_choice("dataset.train_weather", self.train_weather, sorted(WEATHERS))
         check_choice("dataset.test_weather", self.test_weather, sorted(WEATHERS))
         for name in ("train_images", "test_images"):

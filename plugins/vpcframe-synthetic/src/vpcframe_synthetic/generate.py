@@ -39,7 +39,7 @@ from vpcframe.api import (
 )
 from vpcframe_synthetic.camera import Camera
 from vpcframe_synthetic.config import SyntheticConfig
-from vpcframe_synthetic.presets import WorldPreset
+from vpcframe_synthetic.presets import TUNING_FIELDS, WorldPreset
 from vpcframe_synthetic.preview import sample_places, write_map_picture
 from vpcframe_synthetic.render import Renderer
 from vpcframe_synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
@@ -99,6 +99,10 @@ class GenerationParams:
         cached worlds."""
         d = self.to_dict()
         d["preset"].pop("description", None)
+        for name in TUNING_FIELDS:  # the key of a world made before these fields existed
+            if d["preset"][name] == next(f.default for f in dataclasses.fields(WorldPreset)
+                                         if f.name == name):
+                d["preset"].pop(name)
         return d
 
     def key(self) -> str:

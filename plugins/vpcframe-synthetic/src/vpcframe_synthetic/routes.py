@@ -121,12 +121,19 @@ def directed_usage(steps: list[Step]) -> dict[tuple[int, int], float]:
     return use
 
 
-def train_route(network: PathNetwork, length_m: float, rng: np.random.Generator) -> list[Step]:
+def train_route(network: PathNetwork, length_m: float, rng: np.random.Generator,
+                opposite_revisits: float = 1.0) -> list[Step]:
     """The mapping route from the campus's south-west corner: prefers undriven paths, so it
-    covers much of the campus, and revisits places through loops and out-and-back segments."""
+    covers much of the campus, and revisits places through loops and out-and-back segments.
+    A path driven so far only in the other direction (from ``b`` towards ``a``) has its weight
+    multiplied by ``opposite_revisits`` (1: no preference)."""
 
     def weight(e: int, a: int, b: int, state: WalkState) -> float:
         w = 8.0 if state.visits.get(e, 0) == 0 else 1.0
+        if opposite_revisits != 1.0 and state.visits.get(e, 0):
+            driven = {st.start for st in state.steps if st.edge == e and st.fraction >= 1.0}
+            if b in driven and a not in driven:
+                w *= opposite_revisits
         return w * (0.3 if state.recent(e) else 1.0)
 
     start = int(np.argmin(network.nodes[:, 0] + network.nodes[:, 1]))

@@ -6,6 +6,7 @@ A session is planned (routes, trajectory, timestamps, ground-truth rows) without
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
@@ -77,6 +78,11 @@ class SessionPlan:
     overlap: Overlap | None
 
 
+def _style(world: World, role: str) -> DriveStyle:
+    """How ``role`` drives ``world``: :data:`STYLES` with the preset's speed variation."""
+    return dataclasses.replace(STYLES[role], speed_variation=world.preset.speed_variation)
+
+
 def start_utime(date: str) -> int:
     """Microseconds since the epoch at ``START_HOUR_UTC`` on ``date`` (``YYYY-MM-DD``)."""
     day = datetime.strptime(date, "%Y-%m-%d").replace(tzinfo=timezone.utc)
@@ -142,7 +148,7 @@ def _plan_test(world: World, spec: SessionSpec, train: SessionPlan, t_img: np.nd
     for attempt in range(attempts):
         steps, traj = _drive(
             world, spec, lambda L, r: routes.candidate_test_route(world.network, driven, L, r),
-            STYLES[spec.role], t_img, seed + [1000 + attempt])
+            _style(world, spec.role), t_img, seed + [1000 + attempt])
         xy, yaw = traj.at(t_img)
         ov = pose_overlap(train.image_xy, train.image_yaw, xy, yaw)
         score = _score(ov, invalid_range, min_opposite)
@@ -174,8 +180,11 @@ def plan_sessions(world: World, specs: list[SessionSpec], camera_hz: float, gt_h
         t_img = _image_times(spec, camera_hz, gt_hz, np.random.default_rng([seed, 30 + i]))
         ov = None
         if spec.role == "train":
-            steps, traj = _drive(world, spec, lambda L, r: routes.train_route(world.network, L, r),
-                                 STYLES["train"], t_img, [seed, 10 + i])
+            steps, traj = _drive(
+                world, spec,
+                lambda L, r: routes.train_route(world.network, L, r,
+                                                world.preset.opposite_revisits),
+                _style(world, "train"), t_img, [seed, 10 + i])
             xy, yaw = traj.at(t_img)
         else:
             steps, traj, xy, yaw, ov = _plan_test(world, spec, plans[trains[0]], t_img,

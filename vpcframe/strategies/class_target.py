@@ -1,19 +1,7 @@
-"""Run any strategy at a target number of classes (``class_target.n_classes``, docs/strategies.md).
-
-A strategy's size parameter (its *knob*: ``K``, ``grid_heading``'s ``M``, ``adaptive_cells``'s
-``img_max``) maps monotonically, or nearly, to the number of classes it makes. The search
-partitions the session with a few values of the knob until the count is within
-``tolerance × n_classes`` of the target: secant steps on log(count) against log(knob), limited to
-a factor of 4 per step until the target is bracketed, then secant / bisection inside the bracket.
-Every value is partitioned at most once (memoized), at most ``max_partitions`` partitions are
-computed, and the same inputs give the same value (nothing is random besides the strategy's own
-seeded partition). If the target cannot be hit, one line names the closest value and its count.
-
-:func:`with_class_target` wraps the constructed strategy (``vpcframe/pipeline.py``
-``build_parts``); the wrapper is itself a :class:`Strategy`, so every discovery round searches
-again with its own descriptors, and its :attr:`ClassTargetStrategy.search_stats` are logged with
-the partition (``partition/class_target_value``, ``partition/class_target_partitions``).
-"""
+"""Run any strategy at a target number of classes (``class_target.*``; the search and its
+guarantees: docs/strategies.md "Equal class counts"). :func:`with_class_target` wraps the
+constructed strategy (``vpcframe/pipeline.py`` ``build_parts``); ``partition_training`` logs the
+wrapper's :attr:`ClassTargetStrategy.search_stats` as ``partition/class_target_*``."""
 
 from __future__ import annotations
 
@@ -31,24 +19,15 @@ from vpcframe.validation import check_int, check_real
 
 log = logging.getLogger(__name__)
 
-#: Largest factor between two consecutive values before the target is bracketed.
+#: Largest factor between consecutive values before the target is bracketed.
 MAX_STEP = 4.0
 
 
 @dataclass
 class ClassTargetConfig:
-    """The ``class_target`` config section.
-
-    Attributes:
-        n_classes: target number of classes (integer >= 1), or ``None``: the strategy runs with
-            its own parameters, no search.
-        tolerance: accepted relative deviation, in [0, 1): ``|count - n_classes| <=
-            tolerance * n_classes`` (0.02: 49..51 for 50; the exact target is always accepted).
-        max_partitions: most partitions the search may compute (integer >= 1).
-        param: the strategy parameter to search (``None``: the one its config declares in
-            ``class_count_knob``, e.g. ``K``). A parameter not declared is assumed to make more
-            classes when it grows.
-    """
+    """``class_target.*``: ``n_classes`` (>= 1; ``None``: no search), accepted relative
+    deviation ``tolerance`` in [0, 1), ``max_partitions`` (>= 1) and the searched ``param``
+    (``None``: the config's ``class_count_knob``)."""
 
     n_classes: Optional[int] = None
     tolerance: float = 0.02
@@ -68,8 +47,7 @@ class ClassTargetConfig:
 
 @dataclass(frozen=True)
 class Knob:
-    """The searched parameter: its name, whether it is an integer, and whether the number of
-    classes grows (+1) or shrinks (-1) with it."""
+    """The searched parameter; ``sign`` +1: more classes as it grows, -1: fewer."""
 
     name: str
     integer: bool
@@ -95,13 +73,9 @@ def knob_of(config: Any, param: str | None) -> Knob:
 
 
 class ClassTargetStrategy(Strategy):
-    """``inner`` with its knob searched so that each partition has ``target.n_classes`` classes.
-
-    ``config`` and ``needs_features`` are the inner strategy's (so titles, errors and the
-    pipeline's feature decision are unchanged). After :meth:`partition`, :attr:`search_stats`
-    holds ``class_target_value`` (the knob's value used) and ``class_target_partitions`` (how
-    many partitions the search computed).
-    """
+    """``inner`` with its knob searched for ``target.n_classes`` classes at each partition;
+    ``config`` and ``needs_features`` are the inner strategy's. After :meth:`partition`,
+    :attr:`search_stats` holds ``class_target_value`` and ``class_target_partitions``."""
 
     def __init__(self, inner: Strategy, target: ClassTargetConfig) -> None:
         super().__init__(inner.config)
@@ -141,20 +115,16 @@ class ClassTargetStrategy(Strategy):
         return memo[value][1]
 
     def _start(self) -> float:
-        """The first value: the target itself for a knob that counts classes (``K``), else the
-        configured value."""
+        """The target itself for ``K`` (it counts classes), else the configured value."""
         if self.knob.name == "K" and self.knob.sign > 0:
             return float(self.target.n_classes)
         return float(getattr(self.inner.config, self.knob.name))
 
 
 def search(count, start: float, knob: Knob, target: ClassTargetConfig, n_images: int) -> float:
-    """The first knob value whose ``count(value)`` the target accepts.
-
-    ``count`` is called with each candidate value (an ``int``-valued float for an integer knob,
-    within ``[1, n_images]``). Raises ``ValueError`` in one line naming the closest value and its
-    count when ``max_partitions`` are spent or no untried value is left between two neighbours.
-    """
+    """The first knob value whose ``count(value)`` the target accepts (an integer knob's
+    values are whole floats in ``[1, n_images]``); a one-line ``ValueError`` naming the closest
+    value when ``max_partitions`` are spent or no untried value is left in the bracket."""
     goal = target.n_classes
     tried: dict[float, int] = {}
     value = _snap(start, knob, n_images)
@@ -175,11 +145,9 @@ def search(count, start: float, knob: Knob, target: ClassTargetConfig, n_images:
 
 
 def _next_value(tried: dict[float, int], goal: int, knob: Knob, n_images: int) -> float | None:
-    """Secant in log-log space: interpolate inside the bracket if there is one, else extrapolate
-    from the two nearest points (or with slope ``knob.sign``), at most :data:`MAX_STEP`."""
+    """Secant on log-log: inside the bracket if any, else extrapolated (at most MAX_STEP)."""
     below = [v for v, c in tried.items() if c < goal]
     above = [v for v, c in tried.items() if c > goal]
-    # The values nearest the target on each side, in the direction the count moves.
     lo = (max if knob.sign > 0 else min)(below) if below else None
     hi = (min if knob.sign > 0 else max)(above) if above else None
     if lo is not None and hi is not None:

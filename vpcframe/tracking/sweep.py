@@ -14,14 +14,12 @@ from omegaconf import DictConfig
 
 from vpcframe.tracking import names
 from vpcframe.tracking.redact import secrets_of_command_line
+from vpcframe.tracking.sweep_labels import sweep_overrides, sweep_title, swept_keys
 
 if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
     from vpcframe.tracking.mlflow_run import JobRun
 
 log = logging.getLogger(__name__)
-
-#: Longest run name MLflow's SQL stores keep (``VARCHAR(250)``; PostgreSQL rejects longer ones).
-MAX_RUN_NAME_LENGTH = 250
 
 
 class MlflowSweepCallback(Callback):
@@ -39,10 +37,11 @@ class MlflowSweepCallback(Callback):
 
     Creating the parent run prepares the store and the experiment once, under a file lock
     (:func:`vpcframe.tracking.store.prepare_store`, via ``start_job_run``), before any job
-    starts, so parallel jobs find both ready. With ``tracking.report_at_end=true`` the
-    ``vpcframe-report`` table of the sweep's children (grouped by ``tracking.report_group_by``)
-    is written to ``<sweep dir>/report`` and logged to the parent run under ``report/`` at
-    ``on_multirun_end``.
+    starts, so parallel jobs find both ready. At ``on_multirun_end`` the ``vpcframe-report``
+    table of the sweep's runs (its children and the earlier runs it reused; grouped by
+    ``tracking.report_group_by``) is written to ``<sweep dir>/report`` and logged to the parent
+    run: files under ``report/`` (with plots when ``tracking.report_at_end=true``), Table 1 as
+    its description, ``<group>/<metric>_mean|_std|_n`` metrics (:mod:`vpcframe.report.parent`).
     """
 
     def __init__(self) -> None:
@@ -60,15 +59,15 @@ class MlflowSweepCallback(Callback):
     def _start(self, config: DictConfig) -> None:
         from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
 
-        if config.tracking.get("report_at_end"):
-            _report_options(config, "check")  # a bad group-by key fails before any job runs
+        _report_options(config, "check")  # a bad group-by key fails before any job runs
         redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
         overrides = redactor(" ".join(config.hydra.overrides.task))  # no URI credentials
+        tags = _sweep_tags(config, redactor)
         run = start_job_run(
             tracking_uri=str(config.tracking.uri),
             experiment=str(config.tracking.experiment),
-            run_name=_run_name(overrides),
-            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides},
+            run_name=tags[names.SWEEP_TAG],
+            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides, **tags},
             artifact_location=config.tracking.get("artifact_location"),
         )
         run.log_params({"sweep.overrides": overrides or "(none)"})
@@ -78,23 +77,24 @@ class MlflowSweepCallback(Callback):
         log.info("MLflow parent run %s for this sweep", run.run_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        if config.tracking.get("report_at_end") and self._run is not None:
+        if self._run is not None:
             self._report(config, self._run.run_id)
         self._end(aborted=False)
 
     def _report(self, config: DictConfig, run_id: str) -> None:
-        """Build the sweep's report on its parent run; a sweep without finished children (all
-        skipped, or all failed) gets a warning instead."""
+        """Build the sweep's report on its parent run (Table 1 as its description, the
+        headline metrics per group, the files under ``report/``; the plots with
+        ``tracking.report_at_end``); a sweep without any finished run gets a warning instead."""
         from vpcframe.report.build import build_report
-        from vpcframe.report.runs import ReportError
 
         try:
             report = build_report(_report_options(config, run_id))
-        except ReportError as exc:
+        except Exception as exc:  # noqa: BLE001 - no finished run, or a lost store: the parent still ends
             log.warning("no sweep report: %s", exc)
             return
-        log.info("sweep report (logged to parent run %s under report/, files in %s):\n%s",
-                 run_id, report.files[0].parent, report.text)
+        if config.tracking.get("report_at_end"):
+            log.info("sweep report (logged to parent run %s under report/, files in %s):\n%s",
+                     run_id, report.files[0].parent, report.text)
 
     def _end(self, aborted: bool) -> None:
         if self._run is None:
@@ -137,12 +137,24 @@ def _report_options(config: DictConfig, parent_run: str) -> Any:
         parent_run=parent_run,
         group_by=group_by,
         out_dir=Path(str(config.hydra.sweep.dir)) / "report",
+        plots=bool(config.tracking.get("report_at_end")),
     )
 
 
-def _run_name(overrides: str) -> str:
-    """``"sweep <overrides>"``, cut to :data:`MAX_RUN_NAME_LENGTH` characters (ending ``...``)."""
-    name = f"sweep {overrides}" if overrides else "sweep"
-    if len(name) > MAX_RUN_NAME_LENGTH:
-        name = name[: MAX_RUN_NAME_LENGTH - 3] + "..."
-    return name
+def _sweeper_params(config: DictConfig) -> dict[str, str]:
+    params = config.hydra.sweeper.get("params") or {}
+    return {str(k): str(v) for k, v in params.items()}
+
+
+def _sweep_tags(config: DictConfig, redactor: Any) -> dict[str, str]:
+    """The parent's tags for the UI: its title (its name, and a tag of every child), the swept
+    keys and the sweeper's own params (with the overrides tag: all that the sweep varies)."""
+    task = [str(o) for o in config.hydra.overrides.task]
+    overrides = sweep_overrides(task, _sweeper_params(config))
+    title = sweep_title(task, _sweeper_params(config), config.hydra.sweeper.get("n_trials"))
+    tags = {names.SWEEP_TAG: redactor(title),
+            names.SWEPT_KEYS_TAG: ",".join(swept_keys(overrides))}
+    own = overrides[: len(overrides) - len(task)]  # those the command line does not override
+    if own:
+        tags[names.SWEEPER_PARAMS_TAG] = redactor(" ".join(own))
+    return tags

@@ -26,8 +26,8 @@ from vpcframe.tracking import names
 from vpcframe.tracking.objective import parse_objective
 from vpcframe.tracking.params import job_run_name
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
-from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
 from vpcframe.tracking.slurm import slurm_tags
+from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
 
 log = logging.getLogger("vpcframe")
 

@@ -16,8 +16,9 @@ from vpcframe.training import checkpoints
 
 
 class _Record(pl.Callback):
-    def __init__(self, seen: list, stop_at: int | None) -> None:
-        self.seen, self.stop_at = seen, stop_at
+    def __init__(self, seen: list, stop_at: int | None, vals: list | None = None,
+                 stop_in_val: int | None = None) -> None:
+        self.seen, self.stop_at, self.vals, self.stop_in_val = seen, stop_at, vals, stop_in_val
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
         self.seen.append(batch[2].tolist())  # the dataset indices of the batch
@@ -25,6 +26,12 @@ class _Record(pl.Callback):
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
         if self.stop_at is not None and trainer.global_step == self.stop_at:
             trainer._signal_connector.received_sigterm = True  # what SIGTERM does
+
+    def on_validation_end(self, trainer, pl_module) -> None:
+        if self.vals is not None:
+            self.vals.append((trainer.global_step, float(trainer.callback_metrics["val/loss"])))
+        if self.stop_in_val is not None and trainer.global_step == self.stop_in_val:
+            trainer._signal_connector.received_sigterm = True  # SIGTERM during validation
 
 
 @pytest.fixture
@@ -34,9 +41,11 @@ def fit(tmp_path, monkeypatch):
     images = rng.integers(0, 256, size=(80, 16, 16, 3), dtype=np.uint8)
     labels = rng.integers(0, 4, size=80).astype(np.int64)
 
-    def run(tag: str, resume: bool, stop_at: int | None = None, every: int | None = None):
+    def run(tag: str, resume: bool, stop_at: int | None = None, every: int | None = None,
+            epochs: int = 1, vals: list | None = None, stop_in_val: int | None = None,
+            model_cfg: ModelConfig | None = None):
         pl.seed_everything(0, verbose=False)
-        cfg = TrainerConfig(max_epochs=1, enable_progress_bar=False, num_threads=1,
+        cfg = TrainerConfig(max_epochs=epochs, enable_progress_bar=False, num_threads=1,
                             checkpoint_every_n_steps=every)
         checkpoints.configure_job({"cfg": 1}, tmp_path / "outputs", None, resume, f"run-{tag}")
         seen: list = []
@@ -44,14 +53,14 @@ def fit(tmp_path, monkeypatch):
 
         def with_recorder(trainer_cfg):
             setup = real(trainer_cfg)
-            setup.callbacks.append(_Record(seen, stop_at))
+            setup.callbacks.append(_Record(seen, stop_at, vals, stop_in_val))
             return setup
 
         monkeypatch.setattr(checkpoints, "fit_setup", with_recorder)
         dm = make_datamodule(images, labels, images[:10], labels[:10],
                              DataConfig(batch_size=8, val_fraction=0.1), 0)
         model = build_classifier(ColorHistExtractor(ColorHistConfig(image_size=16)), 4,
-                                 ModelConfig(), True)
+                                 model_cfg or ModelConfig(), True)
         try:
             result = fine_tune(model, dm, cfg, tmp_path / tag)
         except SystemExit:  # Lightning's SIGTERMException
@@ -82,3 +91,70 @@ def test_resumed_fit_ends_with_the_uninterrupted_weights(fit, tmp_path, monkeypa
     assert rest == all_batches[done:]
     assert torch.equal(weights, reference)
     assert not ckpt.exists()  # a completed fit leaves nothing to resume
+
+
+@pytest.mark.parametrize("case", ["every_n_steps_on_last_batch", "sigterm_during_validation"])
+@pytest.mark.parametrize("scheduler", ["cosine", "step"])
+def test_resume_at_an_epoch_boundary_loses_no_epoch(fit, tmp_path, monkeypatch, case, scheduler):
+    """Issue #27 item 1: a checkpoint on an epoch's last batch (every 9 steps, 9 batches an
+    epoch) or at an epoch's end (SIGTERM during validation) resumed to the uninterrupted fit:
+    every epoch's batches in order, the same validation losses, the same weights."""
+    model_cfg = ModelConfig(scheduler=scheduler, step_size_epochs=1)
+    ref_vals: list = []
+    reference, all_batches = fit("ref", resume=False, epochs=3, vals=ref_vals, model_cfg=model_cfg)
+    assert len(all_batches) == 27 and [s for s, _ in ref_vals] == [9, 18, 27]
+    cut_vals: list = []
+    if case == "every_n_steps_on_last_batch":  # killed at step 12, after the step-9 checkpoint
+        on_exception = checkpoints.InterruptionCheckpoint.on_exception
+        monkeypatch.setattr(checkpoints.InterruptionCheckpoint, "on_exception", lambda *a: None)
+        fit("cut", resume=False, stop_at=12, every=9, epochs=3, vals=cut_vals, model_cfg=model_cfg)
+        monkeypatch.setattr(checkpoints.InterruptionCheckpoint, "on_exception", on_exception)
+        done = 9
+    else:
+        fit("cut", resume=False, stop_in_val=18, epochs=3, vals=cut_vals, model_cfg=model_cfg)
+        done = 18
+    vals: list = []
+    weights, rest = fit("resumed", resume=True, epochs=3, vals=vals, model_cfg=model_cfg)
+    assert rest == all_batches[done:]
+    assert [v for v in cut_vals if v[0] <= done] + vals == ref_vals
+    assert torch.equal(weights, reference)
+
+
+def test_damaged_checkpoints_are_never_chosen(tmp_path, caplog):
+    """Issue #27 item 9 on real checkpoint files: size and SHA-256 are recorded beside each;
+    a truncated last one falls back to the previous one, a damaged only one to a fresh start,
+    each said in one line; an explicit truncated ``trainer.ckpt_path`` is a one-line error."""
+    from vpcframe.training import verified
+
+    folder = tmp_path / "resume"
+    folder.mkdir()
+    for step in (3, 6):
+        tmp = folder / "new.tmp"
+        torch.save({"w": torch.full((1000,), float(step)), "global_step": step}, tmp)
+        verified.commit(folder, tmp, "run-1", {"global_step": step, "epoch": 0})
+    last, previous = folder / verified.LAST, folder / verified.PREVIOUS
+    assert verified.choose(folder) == last
+    assert torch.load(previous, weights_only=True)["global_step"] == 3
+
+    last.write_bytes(last.read_bytes()[:2000])
+    with caplog.at_level("WARNING"):
+        assert verified.choose(folder) == previous
+    (line,) = [r.getMessage() for r in caplog.records if "damaged" in r.getMessage()]
+    assert str(last) in line and str(previous) in line and "bytes" in line
+    assert not last.exists()
+
+    data = bytearray(previous.read_bytes())
+    data[-100] ^= 0xFF  # same size, one byte changed
+    previous.write_bytes(bytes(data))
+    caplog.clear()
+    with caplog.at_level("WARNING"):
+        assert verified.choose(folder) is None
+    (line,) = [r.getMessage() for r in caplog.records if "damaged" in r.getMessage()]
+    assert "SHA-256" in line and "from scratch" in line
+
+    explicit = tmp_path / "given.ckpt"
+    torch.save({"w": torch.zeros(1000)}, explicit)
+    explicit.write_bytes(explicit.read_bytes()[:1500])
+    job = checkpoints.JobCheckpoints(folder, False, "run-2", str(explicit))
+    with pytest.raises(ValueError, match=r"trainer.ckpt_path=.*given.ckpt.*cannot be resumed"):
+        job.resume_path()

@@ -4,9 +4,11 @@ time, the job folder is marked INTERRUPTED, the process exits 143 / 130 with one
 from __future__ import annotations
 
 import signal
+import subprocess
 import time
 
 import pytest
+from mlflow.tracking import MlflowClient
 from reliability_helpers import TINY, job_dirs, only_run, start
 
 pytestmark = pytest.mark.slow
@@ -21,6 +23,8 @@ CASES = [
      r"\[2/7\] appearance features", 1.0, True),
     ("fit", signal.SIGTERM, QUICK_FIT, r"Loading `train_dataloader`", 2.0, False),
     ("fit-sigint", signal.SIGINT, QUICK_FIT, r"Loading `train_dataloader`", 2.0, False),
+    # A closed terminal or ssh session (issue #27 item 7): exit 129, like SIGTERM otherwise.
+    ("fit-sighup", signal.SIGHUP, QUICK_FIT, r"Loading `train_dataloader`", 2.0, False),
     ("evaluate", signal.SIGTERM, QUICK_FIT, r"\[6/7\] evaluate", 1.0, False),
 ]
 
@@ -56,6 +60,72 @@ def test_signal_ends_run_killed_and_marks_job(tmp_path, warm_cache, case, signum
     marker = job_dir / "INTERRUPTED"
     assert marker.is_file() and signal.Signals(signum).name in marker.read_text()
     assert not (job_dir / "metrics.json").exists()
+    if case.startswith("fit"):
+        assert "checkpoint at step" in job.stdout and "(interrupted" in job.stdout
+
+
+def test_ctrl_c_twice_during_fit_still_ends_the_run(tmp_path, warm_cache):
+    """Issue #27 item 6: the second Ctrl-C, 0.3 s after the first, exits at once (130), yet
+    the run is ended KILLED with an end time and the folder marked (a bounded last write)."""
+    outputs = tmp_path / "outputs"
+    job = start([*TINY, *QUICK_FIT], outputs, warm_cache)
+    job.wait_for(r"Loading `train_dataloader`")
+    time.sleep(2.0)
+    job.send(signal.SIGINT)
+    time.sleep(0.3)
+    job.send(signal.SIGINT)
+    t0 = time.monotonic()
+    assert job.finish(timeout=60) == 130, job.stderr[-3000:]
+    assert time.monotonic() - t0 < 10
+    assert "SIGINT again: exiting at once" in job.stderr
+    run = only_run(f"sqlite:///{outputs}/mlflow.db")
+    assert run.info.status == "KILLED" and run.info.end_time is not None
+    (job_dir,) = job_dirs(outputs)
+    assert "SIGINT" in (job_dir / "INTERRUPTED").read_text()
+
+
+def test_sigkilled_job_is_ended_failed_by_cleanup(tmp_path, warm_cache):
+    """Issue #27 item 8: a job killed with SIGKILL leaves its run RUNNING; ``vpcframe-runs
+    cleanup`` ends it FAILED, tagged with the reason, and leaves a live job's run alone."""
+    from vpcframe.testing import console_script
+    from vpcframe.tracking import owner
+
+    outputs = tmp_path / "outputs"
+    uri = f"sqlite:///{outputs}/mlflow.db"
+    job = start([*TINY, *QUICK_FIT], outputs, warm_cache)
+    job.wait_for(r"Loading `train_dataloader`")
+    live = start([*TINY, *QUICK_FIT, "seed=1"], outputs, warm_cache)
+    live.wait_for(r"MLflow run \S+ ")
+    job.send(signal.SIGKILL)
+    job.finish(60)
+    cleanup = subprocess.run([console_script("vpcframe-runs"), "cleanup", "--tracking-uri", uri],
+                             capture_output=True, text=True, timeout=120)
+    live.send(signal.SIGKILL)
+    live.finish(60)
+    assert cleanup.returncode == 0, cleanup.stderr
+    assert "1 stale run(s) ended FAILED" in cleanup.stdout
+    client = MlflowClient(uri)
+    runs = client.search_runs([client.get_experiment_by_name("vpcframe").experiment_id])
+    by_pid = {r.data.tags[owner.PID_TAG]: r for r in runs}
+    killed, alive = by_pid[str(job.proc.pid)], by_pid[str(live.proc.pid)]
+    assert killed.info.status == "FAILED" and killed.info.end_time is not None
+    assert f"owner process {job.proc.pid}" in killed.data.tags[owner.STALE_TAG]
+    assert alive.info.status == "RUNNING" and owner.STALE_TAG not in alive.data.tags
+
+
+def test_a_reused_pid_is_not_the_owner():
+    """A live pid whose start time differs from the recorded one is another process."""
+    import os
+    import socket
+
+    from vpcframe.tracking import owner
+
+    mine = owner.owner_tags()
+    assert mine[owner.PID_TAG] == str(os.getpid()) and owner.gone_reason(mine) is None
+    reused = {**mine, owner.START_TAG: mine[owner.START_TAG] + "0"}
+    assert "pid reused" in owner.gone_reason(reused)
+    elsewhere = {**mine, owner.HOST_TAG: socket.gethostname() + "-other", owner.PID_TAG: "1"}
+    assert owner.gone_reason(elsewhere) is None  # other hosts cannot be checked
 
 
 def test_signalled_sweep_ends_its_parent_killed(tmp_path, warm_cache):
@@ -112,3 +182,88 @@ def test_a_second_signal_while_unwinding_exits_at_once(tmp_path):
     assert proc.returncode == 143, (proc.returncode, err)
     assert "clean-up finished" not in out
     assert err.strip().splitlines() == ["vpcframe: SIGINT again: exiting at once"], err
+
+
+JOBLIB_SWEEP = ["-m", "strategy=time,location", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+                *TINY, "trainer.max_epochs=5", "plots.enabled=false", "trainer.num_threads=1"]
+BOTH_FITTING = r"(?s)Loading `train_dataloader`.*Loading `train_dataloader`"
+
+
+def _sweep_runs(outputs):
+    from vpcframe.tracking import names
+
+    client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name("vpcframe").experiment_id])
+    (parent,) = [r for r in runs if r.data.tags.get(names.SWEEP_PARENT_TAG) == "true"]
+    return parent, [r for r in runs if r is not parent]
+
+
+def _assert_workers_gone(children) -> None:
+    import os
+
+    from vpcframe.tracking import owner
+
+    deadline = time.monotonic() + 10
+    pids = {int(c.data.tags[owner.PID_TAG]) for c in children}
+    while time.monotonic() < deadline and any(owner.process_start(p) for p in pids):
+        time.sleep(0.2)
+    assert pids and os.getpid() not in pids
+    assert not [p for p in pids if owner.process_start(p)], "a worker outlived the sweep"
+
+
+@pytest.mark.long
+def test_sigterm_to_a_joblib_sweep_stops_its_workers(tmp_path, warm_cache):
+    """Issue #27 item 2: SIGTERM to the sweep's process while both joblib workers fit: each
+    worker stops its job (run KILLED) and exits, the parent run ends KILLED, exit 143 with
+    one line; no job runs to its end."""
+    outputs = tmp_path / "outputs"
+    job = start(JOBLIB_SWEEP, outputs, warm_cache)
+    job.wait_for(BOTH_FITTING, timeout=600)
+    time.sleep(2.0)
+    job.send(signal.SIGTERM)
+    assert job.finish(timeout=240) == 143, job.stderr[-3000:]
+    lines = [ln for ln in job.stderr.splitlines() if ln.startswith("vpcframe:")]
+    assert len(lines) == 1 and "SIGTERM" in lines[0], job.stderr[-3000:]
+    parent, children = _sweep_runs(outputs)
+    assert sorted(c.info.status for c in children) == ["KILLED", "KILLED"]
+    assert parent.info.status == "KILLED" and parent.info.end_time is not None
+    _assert_workers_gone(children)
+
+
+@pytest.mark.long
+def test_ctrl_c_to_a_joblib_sweeps_process_group(tmp_path, warm_cache):
+    """Ctrl-C reaches the sweep's process and its workers at once: no BrokenProcessPool (the
+    workers' JobInterrupted pickles), no child run left RUNNING, exit 130."""
+    from reliability_helpers import VPCFRAME, Job, env_without_tracking
+
+    outputs = tmp_path / "outputs"
+    outputs.mkdir()
+    log_path, err_path = tmp_path / "sweep.stdout", tmp_path / "sweep.stderr"
+    proc = subprocess.Popen([VPCFRAME, *JOBLIB_SWEEP, f"paths.outputs={outputs}",
+                             f"paths.cache={warm_cache}"], stdout=log_path.open("w"),
+                            stderr=err_path.open("w"), env=env_without_tracking(),
+                            cwd=tmp_path, start_new_session=True)
+    job = Job(proc, outputs, log_path, err_path)
+    job.wait_for(BOTH_FITTING, timeout=600)
+    time.sleep(2.0)
+    import os
+
+    os.killpg(proc.pid, signal.SIGINT)
+    assert job.finish(timeout=240) == 130, job.stderr[-3000:]
+    assert "BrokenProcessPool" not in job.stderr and "Traceback" not in job.stderr, job.stderr
+    parent, children = _sweep_runs(outputs)
+    assert children and all(c.info.status == "KILLED" for c in children), \
+        [c.info.status for c in children]
+    assert parent.info.status == "KILLED"
+    _assert_workers_gone(children)
+
+
+def test_job_interrupted_survives_pickling():
+    """What a joblib worker sends back to the sweep's process (it used to raise on load)."""
+    import pickle
+
+    from vpcframe.cli.signals import JobInterrupted
+
+    back = pickle.loads(pickle.dumps(JobInterrupted(signal.SIGINT)))
+    assert isinstance(back, JobInterrupted) and back.signum == signal.SIGINT
+    assert back.exit_code == 130 and str(back) == "interrupted by SIGINT"

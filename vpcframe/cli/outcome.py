@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import logging
 import signal
 import traceback
 from pathlib import Path
@@ -108,6 +109,35 @@ def record_failure(exc: BaseException, run, job_dir: Path,
     return status
 
 
+def last_chance_writer(run, job_dir: Path, redact: Callable[[str], str] = str
+                       ) -> Callable[[int], None]:
+    """What an immediate exit (a second signal, :func:`vpcframe.cli.signals.on_exit_at_once`)
+    still writes: the ``INTERRUPTED`` marker, then ``run`` ended ``KILLED``."""
+    def write(signum: int) -> None:
+        mark_job_dir(job_dir, JobInterrupted(signum), redact)
+        try:
+            run.end("KILLED")
+        except Exception:  # the store may be locked by the interrupted main thread
+            pass
+
+    return write
+
+
+def on_run_started(run, job_dir: Path, redact: Callable[[str], str] = str) -> None:
+    """Once the job's run exists: register its last-chance write for an immediate exit, and
+    end the store's runs whose owner process is gone (:mod:`vpcframe.tracking.owner`; a
+    failure there is a warning, never the job's end)."""
+    from vpcframe.cli import signals
+    from vpcframe.tracking.owner import end_stale_runs
+
+    signals.on_exit_at_once(last_chance_writer(run, job_dir, redact))
+    try:
+        end_stale_runs(run.tracking_uri)
+    except Exception as exc:
+        logging.getLogger("vpcframe").warning("could not check the store for stale runs: %s",
+                                              redact(one_line(exc)))
+
+
 @contextlib.contextmanager
 def recorded(run, job_dir: Path, redact: Callable[[str], str] = str) -> Iterator[None]:
     """On an exception leaving the block, :func:`record_failure` (the folder's marker; for a
@@ -121,5 +151,5 @@ def recorded(run, job_dir: Path, redact: Callable[[str], str] = str) -> Iterator
 
 
 __all__ = ["FAILED_MARKER", "INTERRUPTED_MARKER", "UserError", "as_interrupt", "as_user_error",
-           "is_user_error", "mark_job_dir", "mlflow_status", "one_line", "record_failure",
-           "recorded"]
+           "is_user_error", "last_chance_writer", "mark_job_dir", "mlflow_status",
+           "on_run_started", "one_line", "record_failure", "recorded"]

@@ -1,16 +1,19 @@
 """SIGTERM / SIGINT during a job: turn the signal into an exception that unwinds the job, so
 its MLflow run is ended ``KILLED``, its folder is marked, and the process exits ``128 + signum``
-(143 for SIGTERM, 130 for SIGINT) with one line on stderr.
+(143 for SIGTERM, 130 for SIGINT, 129 for SIGHUP) with one line on stderr.
 
 Contract:
 
-- :func:`install` (main thread only; a no-op elsewhere) replaces the SIGTERM and SIGINT
-  handlers. The first signal raises :class:`JobInterrupted` in the main thread, wherever it
+- :func:`install` (main thread only; a no-op elsewhere) replaces the SIGTERM, SIGINT and
+  SIGHUP handlers. The first signal raises :class:`JobInterrupted` in the main thread, wherever it
   is (data loading, world generation, extraction, Lightning's ``fit``, evaluation, plots).
   Lightning's own SIGTERM handler, installed during ``fit``, keeps ours in its chain, so the
   exception also leaves ``fit`` (Lightning would otherwise raise its ``SIGTERMException``, a
   bare ``SystemExit`` whose exit status is 0).
-- A second signal while the job is already unwinding exits at once with the same status.
+- A second signal while the job is already unwinding exits at once with the same status,
+  after a last-chance write bounded by :data:`LAST_CHANCE_S` (:func:`on_exit_at_once`: the
+  run ended ``KILLED``, the folder marked); a run that write could not end is ended by the
+  next command on its store (:mod:`vpcframe.tracking.owner`).
 - :func:`deferred` holds signals back for a short critical section (creating the MLflow run)
   and raises on leaving it if one arrived.
 - :func:`stop_softly` (used while Lightning fits, see
@@ -30,19 +33,33 @@ import os
 import signal
 import sys
 import threading
+import time
 from types import FrameType
 from typing import Callable, Iterator
 
-#: The signals a job turns into :class:`JobInterrupted`.
-HANDLED = (signal.SIGTERM, signal.SIGINT)
+#: The signals a job turns into :class:`JobInterrupted` (SIGHUP: the terminal or ssh session
+#: closed).
+HANDLED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
+
+#: Seconds the immediate exit (a second signal) waits for its last-chance write.
+LAST_CHANCE_S = 3.0
+#: What a sweep's process sends its joblib workers to stop them, and how long it waits.
+STOP_WORKER = signal.SIGUSR1
+WORKERS_WAIT_S = 120.0
+#: Environment variable holding the pid of the ``vpcframe`` command's own process.
+MAIN_PID_ENV = "VPCFRAME_MAIN_PID"
 
 
 class JobInterrupted(BaseException):
-    """The job received ``signum``; :attr:`exit_code` is ``128 + signum``."""
+    """The job received ``signum``; :attr:`exit_code` is ``128 + signum``. Picklable (a
+    launcher's worker process sends it back to the sweep's process)."""
 
     def __init__(self, signum: int) -> None:
         self.signum = int(signum)
         super().__init__(f"interrupted by {self.signal_name}")
+
+    def __reduce__(self):
+        return (type(self), (self.signum,))
 
     @property
     def signal_name(self) -> str:
@@ -59,18 +76,109 @@ class _State:
     defer_depth = 0
     pending: int | None = None
     soft_stop: Callable[[], None] | None = None
+    last_chance: Callable[[int], None] | None = None
+    sweep_parent = False
+    stopped_worker = False  # kept across jobs: a stopped worker starts no other job
+
+
+def _stop_workers(signum: int) -> None:
+    """Ask this process's joblib (loky) workers to stop (:data:`STOP_WORKER`) and wait until
+    they have exited, up to :data:`WORKERS_WAIT_S`."""
+    workers = [pid for pid in _children() if b"popen_loky" in _cmdline(pid)]
+    if not workers:
+        return
+    logging.getLogger("vpcframe").warning(
+        "%s received: stopping %d worker process(es)", signal.Signals(signum).name, len(workers))
+    for pid in workers:
+        with contextlib.suppress(OSError):
+            os.kill(pid, STOP_WORKER)
+    deadline = time.monotonic() + WORKERS_WAIT_S
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+def _children() -> list[int]:
+    me, found = os.getpid(), []
+    for entry in os.scandir("/proc") if os.path.isdir("/proc") else ():
+        if entry.name.isdigit():
+            with contextlib.suppress(OSError, IndexError, ValueError):
+                with open(f"/proc/{entry.name}/stat", "rb") as f:
+                    if int(f.read().rsplit(b")", 1)[1].split()[1]) == me:
+                        found.append(int(entry.name))
+    return found
+
+
+def _cmdline(pid: int) -> bytes:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return f.read()
+    except OSError:
+        return b""
+
+
+def _alive(pid: int) -> bool:
+    """``pid`` runs (a zombie, exited but not yet reaped by its parent, does not)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            return f.read().rsplit(b")", 1)[1].split()[0] not in (b"Z", b"X")
+    except (OSError, IndexError):
+        return False
+
+
+def _in_a_job(frame: FrameType | None) -> bool:
+    """Whether the interrupted code runs inside a job (``vpcframe.cli``'s job function)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    while frame is not None:
+        if os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == here:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def leave_if_stopped_worker(exc: BaseException) -> None:
+    """In a launcher worker stopped by its sweep's process: exit now that the job has unwound
+    (its run ended, its folder marked), so that the sweep's process stops waiting and no
+    other job starts there. A no-op elsewhere."""
+    if _State.stopped_worker and isinstance(exc, JobInterrupted):
+        logging.shutdown()
+        sys.stderr.flush()
+        os._exit(exc.exit_code)
+
+
+def _run_last_chance(signum: int) -> None:
+    """Run the registered last-chance write in a thread, for at most :data:`LAST_CHANCE_S`
+    (the main thread may hold a lock that write needs: it is not waited for beyond that)."""
+    write = _State.last_chance
+    if write is None:
+        return
+    worker = threading.Thread(target=write, args=(signum,), daemon=True)
+    worker.start()
+    worker.join(LAST_CHANCE_S)
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
+    if signum == STOP_WORKER:
+        # A launcher worker asked to stop by its sweep's process: as SIGTERM, and the worker
+        # exits once its job has unwound (leave_if_stopped_worker).
+        _State.stopped_worker = True
+        if _State.raised is not None:
+            return  # already stopping (the terminal's Ctrl-C reached it too)
+        if not _in_a_job(frame):
+            os._exit(128 + signal.SIGTERM)  # idle between jobs: nothing to end
+        signum = signal.SIGTERM
     if _State.raised is not None:
-        # Already unwinding (ending the MLflow run...): a second signal means "now".
+        # Already unwinding (ending the MLflow run...): a second signal means "now", after a
+        # bounded last-chance write of the run's end and the job folder's marker.
         sys.stderr.write(f"vpcframe: {signal.Signals(signum).name} again: exiting at once\n")
         sys.stderr.flush()
+        _run_last_chance(_State.raised)
         os._exit(128 + _State.raised)
     if _State.defer_depth > 0:
         _State.pending = signum
         return
     _State.raised = signum
+    if _State.sweep_parent:
+        _stop_workers(signum)
     if _State.soft_stop is not None:
         # Logged (stdout and the job log), so stderr keeps its single final line.
         logging.getLogger("vpcframe").warning(
@@ -80,17 +188,34 @@ def _handler(signum: int, frame: FrameType | None) -> None:
     raise JobInterrupted(signum)
 
 
-def install() -> bool:
-    """Install the handlers (idempotent). Returns False outside the main thread."""
+def install(sweep_parent: bool = False) -> bool:
+    """Install the handlers (idempotent). Returns False outside the main thread.
+
+    ``sweep_parent`` (the ``vpcframe`` command's own process, before Hydra runs): a signal
+    first stops the launcher's worker processes, if any (joblib), and waits for them, up to
+    :data:`WORKERS_WAIT_S`, so that each ends its job's run ``KILLED``; then it raises. A job
+    (``sweep_parent=False``) run in such a worker also handles :data:`STOP_WORKER`.
+    """
     if threading.current_thread() is not threading.main_thread():
         return False
-    for signum in HANDLED:
+    if sweep_parent:
+        os.environ[MAIN_PID_ENV] = str(os.getpid())
+    in_worker = os.environ.get(MAIN_PID_ENV, str(os.getpid())) != str(os.getpid())
+    for signum in (*HANDLED, STOP_WORKER) if in_worker else HANDLED:
         signal.signal(signum, _handler)
+    _State.sweep_parent = sweep_parent
     _State.installed = True
     _State.raised = None
     _State.pending = None
     _State.soft_stop = None
+    _State.last_chance = None
     return True
+
+
+def on_exit_at_once(write: Callable[[int], None] | None) -> None:
+    """Register what an immediate exit (a second signal) still does, bounded by
+    :data:`LAST_CHANCE_S`: ``write(signum)`` ends the run and marks the job folder."""
+    _State.last_chance = write
 
 
 @contextlib.contextmanager
@@ -126,5 +251,6 @@ def report_and_exit(exc: JobInterrupted, detail: str = "") -> None:
     sys.exit(exc.exit_code)
 
 
-__all__ = ["HANDLED", "JobInterrupted", "deferred", "install", "received", "report_and_exit",
-           "stop_softly"]
+__all__ = ["HANDLED", "LAST_CHANCE_S", "MAIN_PID_ENV", "STOP_WORKER", "WORKERS_WAIT_S",
+           "JobInterrupted", "deferred", "install", "leave_if_stopped_worker", "on_exit_at_once",
+           "received", "report_and_exit", "stop_softly"]

@@ -20,7 +20,6 @@ augmentation and ends with the same weights as an uninterrupted one. With severa
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import random
@@ -35,12 +34,15 @@ import torch
 
 from vpcframe.cli import signals
 from vpcframe.config.digest import config_hash
+from vpcframe.training import verified
 
 log = logging.getLogger(__name__)
 
-CKPT_NAME = "last.ckpt"
-STATE_NAME = "state.json"
+CKPT_NAME = verified.LAST
+STATE_NAME = verified.STATE
 RESUMED_FROM_TAG = "vpcframe.resumed_from_run"
+
+
 @dataclass
 class JobCheckpoints:
     """What the running job told this module (set by the app, read by ``fine_tune``)."""
@@ -50,27 +52,42 @@ class JobCheckpoints:
     run_id: str | None = None
     explicit: str | None = None
     resumed_from: str | None = field(default=None, init=False)
+    _chosen: str | None = field(default=None, init=False, repr=False)
 
     @property
     def path(self) -> Path:
         return self.folder / CKPT_NAME
 
     def resume_path(self) -> str | None:
-        """The checkpoint ``fit`` should start from (``None``: from scratch)."""
+        """The checkpoint ``fit`` should start from (``None``: from scratch). With ``resume``,
+        the newest intact one (:func:`vpcframe.training.verified.choose`); decided once."""
         if self.explicit:
             if not Path(self.explicit).is_file():
                 raise ValueError(f"trainer.ckpt_path must be 'auto' or an existing checkpoint "
                                  f"file, got {self.explicit!r} (no such file)")
+            problem = verified.unreadable(Path(self.explicit))
+            if problem:
+                raise ValueError(f"trainer.ckpt_path={self.explicit!r} cannot be resumed "
+                                 f"from: {problem}")
             return self.explicit
-        if self.resume and self.path.is_file():
-            return str(self.path)
-        return None
+        if self.resume and self._chosen is None:
+            chosen = verified.choose(self.folder)
+            self._chosen = str(chosen) if chosen else ""
+            if chosen is None:
+                _say_why_nothing_to_resume(self.folder)
+        return self._chosen or None
 
     def previous_run(self) -> str | None:
-        try:
-            return json.loads((self.folder / STATE_NAME).read_text()).get("run_id")
-        except (OSError, ValueError):
-            return None
+        return verified.read_state(self.folder).get("run_id")
+
+
+def _say_why_nothing_to_resume(folder: Path) -> None:
+    """One line when ``resume`` finds nothing for this config but checkpoints of others."""
+    others = [p for p in folder.parent.glob(f"*/{CKPT_NAME}") if p.parent != folder]
+    if others:
+        log.warning("resume: no checkpoint for this config (%s) but %d for other configs in %s "
+                    "(the config changed?): starting the fit from scratch", folder.name,
+                    len(others), folder.parent)
 
 
 _JOB: JobCheckpoints | None = None
@@ -140,6 +157,12 @@ class ResumableLoader:
         yield from iterator
 
     def state_dict(self) -> dict[str, Any]:
+        if self.batches_done >= len(self.loader):
+            # The epoch is over: the next one starts from the generator as it is now (its
+            # permutation is drawn when that epoch's iterator starts), skipping nothing.
+            generator = self.loader.generator
+            return {"generator_state": generator.get_state() if generator is not None else None,
+                    "batches_done": 0}
         return {"generator_state": self._epoch_state, "batches_done": self.batches_done}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -183,13 +206,20 @@ def _set_rng_state(state: Mapping[str, Any]) -> None:
 
 class InterruptionCheckpoint(pl.Callback):
     """Saves the resume checkpoint every N steps and when ``fit`` is interrupted; while ``fit``
-    runs, a signal stops it at the next batch boundary (a consistent state to save)."""
+    runs, a signal stops it at the next batch boundary (a consistent state to save).
+
+    A checkpoint that falls on an epoch's last batch is written once that epoch has ended
+    (validation, epoch-end hooks, LR scheduler step done), when the next epoch starts: saved
+    on the batch itself, Lightning would resume past the epoch's validation and end hooks, and
+    the loader would skip the whole next epoch (issue #27, item 1)."""
 
     def __init__(self, job: JobCheckpoints, every_n_steps: int | None,
                  loader: ResumableLoader | None) -> None:
         self.job, self.every = job, every_n_steps
         self.loader = loader
         self._rng_at_boundary: dict[str, Any] | None = None
+        self._due_at_epoch_start = False
+        self._saving_at_epoch_start = False
 
     # What Lightning stores in the checkpoint for this callback.
     def state_dict(self) -> dict[str, Any]:
@@ -199,16 +229,50 @@ class InterruptionCheckpoint(pl.Callback):
         if "rng" in state_dict:
             _set_rng_state(state_dict["rng"])
 
+    def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
+        if self._saving_at_epoch_start:
+            # Lightning counted the new epoch as "ready" just before this hook: saved as is,
+            # it would resume inside an epoch that never started. Undo that count, so the
+            # checkpoint is the state at the end of the previous epoch.
+            progress = checkpoint["loops"]["fit_loop"]["epoch_progress"]
+            for counts in (progress["total"], progress["current"]):
+                counts["ready"] = counts["started"]
+
+    def on_load_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
+        # Before the callbacks' states are loaded: the job folder (the ModelCheckpoint's
+        # dirpath) is new on each rerun, and Lightning forgets the best score of a checkpoint
+        # from another folder, so the best epoch before the interruption would be lost.
+        for callback in trainer.checkpoint_callbacks:
+            state = checkpoint.get("callbacks", {}).get(callback.state_key)
+            if state and callback.dirpath:
+                _carry_best_checkpoint(state, callback.dirpath)
+
     def on_train_start(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
         connector = trainer._signal_connector
         signals.stop_softly(lambda: setattr(connector, "received_sigterm", True))
+
+    def on_train_epoch_start(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
+        if self._due_at_epoch_start:
+            self._due_at_epoch_start = False
+            self._rng_at_boundary = _rng_state()
+            self._saving_at_epoch_start = True
+            try:
+                self.save(trainer, "every_n_steps")
+            finally:
+                self._saving_at_epoch_start = False
+
+    def on_train_epoch_end(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
+        self._rng_at_boundary = _rng_state()  # after validation: what the next epoch starts with
 
     def on_train_batch_end(self, trainer: pl.Trainer, pl_module, outputs, batch, batch_idx) -> None:
         if self.loader is not None:
             self.loader.batches_done = batch_idx + 1
         self._rng_at_boundary = _rng_state()
         if self.every and trainer.global_step > 0 and trainer.global_step % self.every == 0:
-            self.save(trainer, "every_n_steps")
+            if batch_idx + 1 >= trainer.num_training_batches:
+                self._due_at_epoch_start = True
+            else:
+                self.save(trainer, "every_n_steps")
 
     def on_train_end(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
         signals.stop_softly(None)
@@ -216,18 +280,45 @@ class InterruptionCheckpoint(pl.Callback):
 
     def on_exception(self, trainer: pl.Trainer, pl_module, exception: BaseException) -> None:
         signals.stop_softly(None)
-        if trainer.global_step > 0:
+        epoch = trainer.fit_loop.epoch_progress.current
+        batches = trainer.fit_loop.epoch_loop.batch_progress.current
+        if epoch.started != epoch.completed and batches.ready >= trainer.num_training_batches:
+            # Between an epoch's last batch and its end (validation): no state Lightning
+            # resumes from exactly; the previous checkpoint stays the one to resume from.
+            log.info("no checkpoint at step %d: interrupted during the epoch's end",
+                     trainer.global_step)
+        elif trainer.global_step > 0:
             self.save(trainer, f"interrupted ({type(exception).__name__})")
 
     def save(self, trainer: pl.Trainer, why: str) -> None:
         self.job.folder.mkdir(parents=True, exist_ok=True)
         tmp = self.job.folder / f".{CKPT_NAME}.{os.getpid()}.tmp"
         trainer.save_checkpoint(str(tmp))
-        os.replace(tmp, self.job.path)
-        state = {"run_id": self.job.run_id, "global_step": int(trainer.global_step),
-                 "epoch": int(trainer.current_epoch)}
-        (self.job.folder / STATE_NAME).write_text(json.dumps(state))
-        log.info("checkpoint at step %d (%s): %s", trainer.global_step, why, self.job.path)
+        path = verified.commit(self.job.folder, tmp, self.job.run_id,
+                               {"global_step": int(trainer.global_step),
+                                "epoch": int(trainer.current_epoch)})
+        log.info("checkpoint at step %d (%s): %s", trainer.global_step, why, path)
+
+
+def _carry_best_checkpoint(state: dict[str, Any], new_dir: str) -> None:
+    """Copy the best checkpoint(s) named in a ModelCheckpoint ``state`` from its former folder
+    into ``new_dir`` and point ``state`` at the copies (nothing when the files are gone)."""
+    old_dir = state.get("dirpath")
+    if not old_dir or Path(old_dir) == Path(new_dir):
+        return
+    moved: dict[str, str] = {}
+    for old in {state.get("best_model_path"), *(state.get("best_k_models") or {})}:
+        if old and Path(old).is_file() and Path(old).parent == Path(old_dir):
+            target = Path(new_dir) / Path(old).name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(old, target)
+            moved[old] = str(target)
+    if state.get("best_model_path") not in moved:
+        return
+    state.update(dirpath=new_dir, best_model_path=moved[state["best_model_path"]],
+                 best_k_models={moved[k]: v for k, v in state["best_k_models"].items() if k in moved},
+                 kth_best_model_path=moved.get(state.get("kth_best_model_path"), ""),
+                 last_model_path="")
 
 
 @dataclass

@@ -113,3 +113,19 @@ def test_truncated_only_checkpoint_starts_over_in_one_line(tmp_path, shared_cach
     (_, _, _, _), (new, _, last_step, tests) = _results(outputs)
     assert new.info.status == "FINISHED" and last_step == ref_last_step and tests == ref_tests
     assert not re.search(r"resuming fit from", resumed.stdout)
+
+
+def test_two_resumes_at_once_give_one_finished_run(tmp_path, shared_cache):
+    """The second of two simultaneous ``resume=true`` reruns stops with one line naming the
+    first (both used to run the fit to a FINISHED run)."""
+    outputs = tmp_path / "out"
+    _killed_after(9, outputs, shared_cache)
+    first = start([*ARGS, "resume=true"], outputs, shared_cache)
+    first.wait_for(r"resuming fit from")
+    second = run([*ARGS, "resume=true"], outputs, shared_cache)
+    assert first.finish(600) == 0, first.stderr[-3000:]
+    assert second.proc.returncode == 1, second.stderr[-3000:]
+    lines = [ln for ln in second.stderr.splitlines() if ln.startswith("vpcframe: error:")]
+    assert len(lines) == 1 and f"process {first.proc.pid} is already resuming" in lines[0], lines
+    statuses = sorted(r.info.status for r, *_ in _results(outputs))
+    assert statuses == ["FAILED", "FAILED", "FINISHED"]  # killed (stale), refused, resumed

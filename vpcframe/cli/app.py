@@ -44,7 +44,6 @@ def run_job(cfg: DictConfig) -> float | None:
         from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
         from vpcframe.tracking.experiment import record_experiment
         from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
-        from vpcframe.tracking.owner import owner_tags
         from vpcframe.training import checkpoints
 
     signals.install()
@@ -72,11 +71,11 @@ def run_job(cfg: DictConfig) -> float | None:
                 experiment=str(cfg.tracking.experiment),
                 run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
                 tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
-                      CONFIG_HASH_TAG: digest, **owner_tags()},  # owner: #27 stale runs
+                      CONFIG_HASH_TAG: digest},
                 parent_run_id=parent_run_id_from_env(),
                 artifact_location=cfg.tracking.artifact_location,
             )
-        outcome.on_run_started(run, job_dir, redactor)  # #27: last-chance write, stale runs
+        outcome.on_run_started(run, job_dir, redactor)  # #27: owner tags, last-chance write
     except Exception as exc:
         outcome.mark_job_dir(job_dir, exc, redactor)
         if outcome.is_user_error(exc):
@@ -95,7 +94,7 @@ def run_job(cfg: DictConfig) -> float | None:
                 log.info("resumed the fit of MLflow run %s", resume_from)
     except BaseException as caught:
         exc = outcome.as_interrupt(caught)
-        signals.leave_if_stopped_worker(exc)  # #27: a joblib worker stopped by its sweep exits
+        signals.worker_job_ended(exc)  # #27: a joblib worker tells the sweep it has unwound
         if isinstance(exc, Exception) and outcome.is_user_error(exc):
             raise _user_error(exc, redactor) from exc
         if exc is not caught:

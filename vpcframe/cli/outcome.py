@@ -124,12 +124,13 @@ def last_chance_writer(run, job_dir: Path, redact: Callable[[str], str] = str
 
 
 def on_run_started(run, job_dir: Path, redact: Callable[[str], str] = str) -> None:
-    """Once the job's run exists: register its last-chance write for an immediate exit, and
-    end the store's runs whose owner process is gone (:mod:`vpcframe.tracking.owner`; a
-    failure there is a warning, never the job's end)."""
+    """Once the job's run exists: tag it with its owner process, register its last-chance
+    write for an immediate exit, and end the store's runs whose owner process is gone
+    (:mod:`vpcframe.tracking.owner`; a failure there is a warning, never the job's end)."""
     from vpcframe.cli import signals
-    from vpcframe.tracking.owner import end_stale_runs
+    from vpcframe.tracking.owner import end_stale_runs, owner_tags
 
+    run.set_tags(owner_tags())
     signals.on_exit_at_once(last_chance_writer(run, job_dir, redact))
     try:
         end_stale_runs(run.tracking_uri)

@@ -45,6 +45,8 @@ HANDLED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
 LAST_CHANCE_S = 3.0
 #: What a sweep's process sends its joblib workers to stop them, and how long it waits.
 STOP_WORKER = signal.SIGUSR1
+#: A worker's process name while it runs vpcframe jobs, and once a signal ended its job.
+WORKER_NAME, WORKER_DONE = "vpcframe-job", "vpcframe-done"
 WORKERS_WAIT_S = 120.0
 #: Environment variable holding the pid of the ``vpcframe`` command's own process.
 MAIN_PID_ENV = "VPCFRAME_MAIN_PID"
@@ -79,12 +81,15 @@ class _State:
     last_chance: Callable[[int], None] | None = None
     sweep_parent = False
     stopped_worker = False  # kept across jobs: a stopped worker starts no other job
+    in_worker = False
 
 
 def _stop_workers(signum: int) -> None:
-    """Ask this process's joblib (loky) workers to stop (:data:`STOP_WORKER`) and wait until
-    they have exited, up to :data:`WORKERS_WAIT_S`."""
-    workers = [pid for pid in _children() if b"popen_loky" in _cmdline(pid)]
+    """Ask this process's launcher workers that run vpcframe jobs (their name is
+    :data:`WORKER_NAME`) to stop (:data:`STOP_WORKER`); wait until each has unwound its job
+    (renamed :data:`WORKER_DONE`) or exited, up to :data:`WORKERS_WAIT_S`. Exiting would
+    make joblib's pool kill the other workers at once: they stay, idle, until it ends them."""
+    workers = [pid for pid in _children() if _comm(pid).startswith(WORKER_NAME)]
     if not workers:
         return
     logging.getLogger("vpcframe").warning(
@@ -93,7 +98,8 @@ def _stop_workers(signum: int) -> None:
         with contextlib.suppress(OSError):
             os.kill(pid, STOP_WORKER)
     deadline = time.monotonic() + WORKERS_WAIT_S
-    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+    while time.monotonic() < deadline and any(
+            _alive(pid) and _comm(pid) != WORKER_DONE for pid in workers):
         time.sleep(0.1)
 
 
@@ -108,12 +114,20 @@ def _children() -> list[int]:
     return found
 
 
-def _cmdline(pid: int) -> bytes:
+def _comm(pid: int) -> str:
     try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            return f.read()
+        with open(f"/proc/{pid}/comm") as f:
+            return f.read().strip()
     except OSError:
-        return b""
+        return ""
+
+
+def _rename(name: str) -> None:
+    """Set this process's name (``/proc/<pid>/comm``; what ``ps`` shows): how a worker tells
+    the sweep's process that it runs a job, or has unwound one."""
+    with contextlib.suppress(OSError):
+        with open("/proc/self/comm", "w") as f:
+            f.write(name)
 
 
 def _alive(pid: int) -> bool:
@@ -135,14 +149,12 @@ def _in_a_job(frame: FrameType | None) -> bool:
     return False
 
 
-def leave_if_stopped_worker(exc: BaseException) -> None:
-    """In a launcher worker stopped by its sweep's process: exit now that the job has unwound
-    (its run ended, its folder marked), so that the sweep's process stops waiting and no
-    other job starts there. A no-op elsewhere."""
-    if _State.stopped_worker and isinstance(exc, JobInterrupted):
-        logging.shutdown()
-        sys.stderr.flush()
-        os._exit(exc.exit_code)
+def worker_job_ended(exc: BaseException) -> None:
+    """In a launcher worker whose job a signal ended (its run ended, its folder marked): start
+    no other job there, and tell the sweep's process it may go on. A no-op elsewhere."""
+    if _State.in_worker and isinstance(exc, JobInterrupted):
+        _State.stopped_worker = True
+        _rename(WORKER_DONE)
 
 
 def _run_last_chance(signum: int) -> None:
@@ -158,13 +170,14 @@ def _run_last_chance(signum: int) -> None:
 
 def _handler(signum: int, frame: FrameType | None) -> None:
     if signum == STOP_WORKER:
-        # A launcher worker asked to stop by its sweep's process: as SIGTERM, and the worker
-        # exits once its job has unwound (leave_if_stopped_worker).
+        # A launcher worker asked to stop by its sweep's process: as SIGTERM; it starts no
+        # other job and says when its job has unwound (worker_job_ended).
         _State.stopped_worker = True
         if _State.raised is not None:
             return  # already stopping (the terminal's Ctrl-C reached it too)
         if not _in_a_job(frame):
-            os._exit(128 + signal.SIGTERM)  # idle between jobs: nothing to end
+            _rename(WORKER_DONE)  # idle between jobs: nothing to end
+            return
         signum = signal.SIGTERM
     if _State.raised is not None:
         # Already unwinding (ending the MLflow run...): a second signal means "now", after a
@@ -201,8 +214,13 @@ def install(sweep_parent: bool = False) -> bool:
     if sweep_parent:
         os.environ[MAIN_PID_ENV] = str(os.getpid())
     in_worker = os.environ.get(MAIN_PID_ENV, str(os.getpid())) != str(os.getpid())
+    if in_worker and _State.stopped_worker:
+        raise JobInterrupted(signal.SIGTERM)  # the sweep is stopping: no new job here
     for signum in (*HANDLED, STOP_WORKER) if in_worker else HANDLED:
         signal.signal(signum, _handler)
+    if in_worker:
+        _rename(WORKER_NAME)
+    _State.in_worker = in_worker
     _State.sweep_parent = sweep_parent
     _State.installed = True
     _State.raised = None
@@ -252,5 +270,5 @@ def report_and_exit(exc: JobInterrupted, detail: str = "") -> None:
 
 
 __all__ = ["HANDLED", "LAST_CHANCE_S", "MAIN_PID_ENV", "STOP_WORKER", "WORKERS_WAIT_S",
-           "JobInterrupted", "deferred", "install", "leave_if_stopped_worker", "on_exit_at_once",
-           "received", "report_and_exit", "stop_softly"]
+           "JobInterrupted", "deferred", "install", "on_exit_at_once",
+           "received", "report_and_exit", "stop_softly", "worker_job_ended"]

@@ -53,6 +53,7 @@ class JobCheckpoints:
     explicit: str | None = None
     resumed_from: str | None = field(default=None, init=False)
     _chosen: str | None = field(default=None, init=False, repr=False)
+    _lock: Any = field(default=None, init=False, repr=False)
 
     @property
     def path(self) -> Path:
@@ -71,6 +72,7 @@ class JobCheckpoints:
                                  f"from: {problem}")
             return self.explicit
         if self.resume and self._chosen is None:
+            self._lock = verified.lock_folder(self.folder)  # held until this job is done
             chosen = verified.choose(self.folder)
             self._chosen = str(chosen) if chosen else ""
             if chosen is None:

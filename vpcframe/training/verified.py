@@ -86,6 +86,28 @@ def unreadable(path: Path) -> str | None:
     return f"entry {bad} is corrupt" if bad else None
 
 
+def lock_folder(folder: Path) -> Any:
+    """Hold ``folder``'s lock for as long as the returned file stays open (the process's
+    life at most); a second process resuming the same config gets a one-line ``ValueError``
+    (two resumes at once would both run the fit to a FINISHED run)."""
+    import fcntl
+
+    folder.mkdir(parents=True, exist_ok=True)
+    handle = open(folder / ".lock", "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        owner = handle.read().strip() or "another process"
+        handle.close()
+        raise ValueError(f"resume=true: {owner} is already resuming this config from {folder}; "
+                         f"wait for it to end") from None
+    handle.truncate(0)
+    handle.write(f"process {os.getpid()}")
+    handle.flush()
+    return handle
+
+
 def choose(folder: Path) -> Path | None:
     """The newest intact checkpoint in ``folder`` (``None``: start from scratch); a damaged
     file is removed and reported in one warning line."""
@@ -110,4 +132,5 @@ def choose(folder: Path) -> Path | None:
     return None
 
 
-__all__ = ["LAST", "PREVIOUS", "STATE", "choose", "commit", "read_state", "sha256", "unreadable"]
+__all__ = ["LAST", "PREVIOUS", "STATE", "choose", "commit", "lock_folder", "read_state", "sha256",
+           "unreadable"]

@@ -17,6 +17,12 @@ Intervals, headings     :func:`cue_values`, :func:`equal_intervals` (``vpcframe/
                         :func:`heading_bins`, :func:`n_heading_bins` (``vpcframe/strategies/headings.py``),
                         :func:`heading_difference_deg`, :func:`wrap_angle` (``vpcframe/geometry.py``)
 Test kit                :mod:`vpcframe.testing` (``check_strategy``, ``make_poses``, ...)
+Dataset building        :func:`cached_folder`, :func:`is_cached_folder`, :data:`CACHED_FOLDER_MANIFEST`
+                        (``vpcframe/cached_folder.py``), :func:`content_key` (``vpcframe/storage.py``),
+                        :func:`load_nclt_session` (``vpcframe/data/nclt.py``),
+                        :func:`write_nclt_groundtruth`, :func:`write_nclt_image`
+                        (``vpcframe/data/nclt_layout.py``), :func:`match_to_training`
+                        (``vpcframe/groundtruth.py``: the ground-truth rule, docs/METHOD.md)
 ======================  ==========================================================================
 
 Versioning: :data:`PLUGIN_API_VERSION` is an integer raised only when something above changes in
@@ -69,3 +75,32 @@ __all__ = [
     "group_labels", "relabel_first_appearance", "cue_values", "equal_intervals",
     "heading_bins", "n_heading_bins", "heading_difference_deg", "wrap_angle",
 ]
+
+# --- Dataset building (issue #20: what the synthetic world, plugins/vpcframe-synthetic, needs) ---
+# Imported on first use (PEP 562), so that importing vpcframe.api stays light (no scipy, no
+# image cache): ``from vpcframe.api import cached_folder`` gives the object named here.
+_DATASET_BUILDING = {
+    "CACHED_FOLDER_MANIFEST": ("vpcframe.cached_folder", "MANIFEST_NAME"),
+    "cached_folder": ("vpcframe.cached_folder", "cached_folder"),
+    "is_cached_folder": ("vpcframe.cached_folder", "is_cached_folder"),
+    "content_key": ("vpcframe.storage", "content_key"),
+    "load_nclt_session": ("vpcframe.data.nclt", "load_nclt_session"),
+    "write_nclt_groundtruth": ("vpcframe.data.nclt_layout", "write_groundtruth"),
+    "write_nclt_image": ("vpcframe.data.nclt_layout", "write_camera_image"),
+    "match_to_training": ("vpcframe.groundtruth", "match_to_training"),
+}
+__all__ += list(_DATASET_BUILDING)
+
+
+def __getattr__(name: str) -> object:
+    if name not in _DATASET_BUILDING:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    module, attribute = _DATASET_BUILDING[name]
+    value = getattr(importlib.import_module(module), attribute)
+    globals()[name] = value
+    return value
+
+
+# --- end of the dataset-building block ---

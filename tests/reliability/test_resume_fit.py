@@ -158,3 +158,18 @@ def test_damaged_checkpoints_are_never_chosen(tmp_path, caplog):
     job = checkpoints.JobCheckpoints(folder, False, "run-2", str(explicit))
     with pytest.raises(ValueError, match=r"trainer.ckpt_path=.*given.ckpt.*cannot be resumed"):
         job.resume_path()
+
+
+def test_resume_of_a_changed_config_says_so(tmp_path, caplog, monkeypatch):
+    """``resume=true`` whose config has no checkpoint while another config has one (the
+    config changed since the interruption): one line saying so, then a fresh start."""
+    monkeypatch.setattr(checkpoints, "_JOB", None)  # restored after the test
+    other = checkpoints.configure_job({"cfg": 1}, tmp_path, None, False, "run-1")
+    other.folder.mkdir(parents=True)
+    torch.save({"w": torch.zeros(10)}, other.path)
+    job = checkpoints.configure_job({"cfg": 2}, tmp_path, None, True, "run-2")
+    with caplog.at_level("WARNING"):
+        assert job.resume_path() is None
+    (line,) = [r.getMessage() for r in caplog.records if "no checkpoint for this config" in
+               r.getMessage()]
+    assert "config changed" in line and "from scratch" in line

@@ -109,29 +109,21 @@ def record_failure(exc: BaseException, run, job_dir: Path,
     return status
 
 
-def last_chance_writer(run, job_dir: Path, redact: Callable[[str], str] = str
-                       ) -> Callable[[int], None]:
-    """What an immediate exit (a second signal, :func:`vpcframe.cli.signals.on_exit_at_once`)
-    still writes: the ``INTERRUPTED`` marker, then ``run`` ended ``KILLED``."""
-    def write(signum: int) -> None:
-        mark_job_dir(job_dir, JobInterrupted(signum), redact)
-        try:
-            run.end("KILLED")
-        except Exception:  # the store may be locked by the interrupted main thread
-            pass
-
-    return write
-
-
 def on_run_started(run, job_dir: Path, redact: Callable[[str], str] = str) -> None:
-    """Once the job's run exists: tag it with its owner process, register its last-chance
-    write for an immediate exit, and end the store's runs whose owner process is gone
-    (:mod:`vpcframe.tracking.owner`; a failure there is a warning, never the job's end)."""
+    """Once the job's run exists: tag it with its owner process; register the last-chance
+    write of an immediate exit (:func:`vpcframe.cli.signals.on_exit_at_once`: the marker, the
+    run ended ``KILLED``); end the store's runs whose owner is gone (:mod:`vpcframe.tracking.owner`;
+    a failure there is a warning, never the job's end)."""
     from vpcframe.cli import signals
     from vpcframe.tracking.owner import end_stale_runs, owner_tags
 
+    def last_chance(signum: int) -> None:
+        mark_job_dir(job_dir, JobInterrupted(signum), redact)
+        with contextlib.suppress(Exception):  # the store may be locked by the main thread
+            run.end("KILLED")
+
     run.set_tags(owner_tags())
-    signals.on_exit_at_once(last_chance_writer(run, job_dir, redact))
+    signals.on_exit_at_once(last_chance)
     try:
         end_stale_runs(run.tracking_uri)
     except Exception as exc:
@@ -152,5 +144,5 @@ def recorded(run, job_dir: Path, redact: Callable[[str], str] = str) -> Iterator
 
 
 __all__ = ["FAILED_MARKER", "INTERRUPTED_MARKER", "UserError", "as_interrupt", "as_user_error",
-           "is_user_error", "last_chance_writer", "mark_job_dir", "mlflow_status",
+           "is_user_error", "mark_job_dir", "mlflow_status",
            "on_run_started", "one_line", "record_failure", "recorded"]

@@ -85,58 +85,46 @@ class _State:
 
 
 def _stop_workers(signum: int) -> None:
-    """Ask this process's launcher workers that run vpcframe jobs (their name is
-    :data:`WORKER_NAME`) to stop (:data:`STOP_WORKER`); wait until each has unwound its job
-    (renamed :data:`WORKER_DONE`) or exited, up to :data:`WORKERS_WAIT_S`. Exiting would
-    make joblib's pool kill the other workers at once: they stay, idle, until it ends them."""
-    workers = [pid for pid in _children() if _comm(pid).startswith(WORKER_NAME)]
-    if not workers:
-        return
-    logging.getLogger("vpcframe").warning(
-        "%s received: stopping %d worker process(es)", signal.Signals(signum).name, len(workers))
+    """Send :data:`STOP_WORKER` to this process's workers that run vpcframe jobs (named
+    :data:`WORKER_NAME`) and wait, up to :data:`WORKERS_WAIT_S`, until each has unwound its job
+    (renamed :data:`WORKER_DONE`) or exited. They do not exit themselves: joblib's pool would
+    kill the other workers at once; it ends them, idle, when the sweep's process raises."""
+    workers = [pid for pid in _proc("*") if _proc(pid, "stat")[1] == os.getpid()
+               and _proc(pid, "comm").startswith(WORKER_NAME)]
+    if workers:
+        logging.getLogger("vpcframe").warning("%s received: stopping %d worker process(es)",
+                                              signal.Signals(signum).name, len(workers))
     for pid in workers:
         with contextlib.suppress(OSError):
             os.kill(pid, STOP_WORKER)
     deadline = time.monotonic() + WORKERS_WAIT_S
     while time.monotonic() < deadline and any(
-            _alive(pid) and _comm(pid) != WORKER_DONE for pid in workers):
+            _proc(pid, "stat")[0] not in ("", "Z", "X") and _proc(pid, "comm") != WORKER_DONE
+            for pid in workers):
         time.sleep(0.1)
 
 
-def _children() -> list[int]:
-    me, found = os.getpid(), []
-    for entry in os.scandir("/proc") if os.path.isdir("/proc") else ():
-        if entry.name.isdigit():
-            with contextlib.suppress(OSError, IndexError, ValueError):
-                with open(f"/proc/{entry.name}/stat", "rb") as f:
-                    if int(f.read().rsplit(b")", 1)[1].split()[1]) == me:
-                        found.append(int(entry.name))
-    return found
-
-
-def _comm(pid: int) -> str:
+def _proc(pid: int | str, what: str = ""):
+    """``/proc`` facts: the pids (``pid="*"``), a process's ``comm`` (its name, ``""`` when
+    gone) or ``stat`` (``(state, parent pid)``, ``("", 0)`` when gone)."""
+    if pid == "*":
+        return [int(p) for p in os.listdir("/proc") if p.isdigit()] if os.path.isdir("/proc") else []
     try:
-        with open(f"/proc/{pid}/comm") as f:
-            return f.read().strip()
+        with open(f"/proc/{pid}/{what}") as f:
+            text = f.read()
     except OSError:
-        return ""
+        return ("", 0) if what == "stat" else ""
+    if what == "comm":
+        return text.strip()
+    state, ppid = text.rsplit(")", 1)[1].split()[:2]  # after "(name)", which may hold spaces
+    return state, int(ppid)
 
 
 def _rename(name: str) -> None:
-    """Set this process's name (``/proc/<pid>/comm``; what ``ps`` shows): how a worker tells
-    the sweep's process that it runs a job, or has unwound one."""
+    """Set this process's name (what ``ps`` shows; how a worker signals its state)."""
     with contextlib.suppress(OSError):
         with open("/proc/self/comm", "w") as f:
             f.write(name)
-
-
-def _alive(pid: int) -> bool:
-    """``pid`` runs (a zombie, exited but not yet reaped by its parent, does not)."""
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as f:
-            return f.read().rsplit(b")", 1)[1].split()[0] not in (b"Z", b"X")
-    except (OSError, IndexError):
-        return False
 
 
 def _in_a_job(frame: FrameType | None) -> bool:

@@ -1,12 +1,10 @@
 """Which process owns a RUNNING run, and ending the runs whose owner is gone.
 
-A process killed with SIGKILL (or by the OOM killer) cannot end its MLflow run: it would stay
-``RUNNING`` forever. Each job's run is therefore tagged with its owner (:func:`owner_tags`:
-host name, pid, and the process's start time, which tells a reused pid apart). Every job, once
-its own run exists, and ``vpcframe-runs cleanup`` call :func:`end_stale_runs`: a RUNNING run
-owned by this host whose pid is dead, or alive but started at another time, is ended
-``FAILED`` with the tag :data:`STALE_TAG` saying why. Runs of other hosts are never touched
-(their processes cannot be checked from here); runs without owner tags neither.
+A process killed with SIGKILL (or by the OOM killer) cannot end its run. Each job's run is
+tagged with its owner (:func:`owner_tags`: host, pid, and the process's start time, which
+tells a reused pid apart); :func:`end_stale_runs` (each job once its run exists, and
+``vpcframe-runs cleanup``) ends ``FAILED``, tagged :data:`STALE_TAG`, the RUNNING runs owned by
+this host whose pid is dead or reused. Other hosts' runs, and untagged ones, are left alone.
 """
 
 from __future__ import annotations
@@ -61,8 +59,7 @@ def gone_reason(tags: dict[str, str]) -> str | None:
 
 
 def end_stale_runs(tracking_uri: str) -> list[str]:
-    """End ``FAILED`` every RUNNING run of the store whose owner on this host is gone; returns
-    their ids. Each is reported in one warning line."""
+    """End the store's runs whose owner is gone (one warning line each); returns their ids."""
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri)
@@ -81,7 +78,3 @@ def end_stale_runs(tracking_uri: str) -> list[str]:
                     run.info.run_name, reason)
         ended.append(run.info.run_id)
     return ended
-
-
-__all__ = ["HOST_TAG", "PID_TAG", "STALE_TAG", "START_TAG", "end_stale_runs", "gone_reason",
-           "owner_tags", "process_start"]

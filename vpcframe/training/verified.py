@@ -1,15 +1,14 @@
 """Resume checkpoints kept with their size and SHA-256, so that a damaged one is never loaded.
 
-A resume folder holds ``last.ckpt``, ``previous.ckpt`` (the one before it) and ``state.json``:
-``{"run_id": <MLflow run that wrote them>, "checkpoints": [{"size", "sha256", "global_step",
-"epoch"}, ...]}``. :func:`commit` puts a new checkpoint in place so that a process killed at
-any instant leaves at least one file that matches a record (or none, for the first one);
-:func:`choose` returns the newest file that matches one, saying in one log line when it had
-to skip a damaged one (truncated by a full disk or a kill, overwritten...).
+A resume folder holds ``last.ckpt``, ``previous.ckpt`` and ``state.json`` (``run_id``, and a
+record ``{size, sha256, global_step, epoch}`` per checkpoint). :func:`commit` replaces files so
+that a kill at any instant leaves each file matching a record; :func:`choose` returns the
+newest matching file, removing a damaged one and saying so in one log line.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import logging
@@ -39,45 +38,30 @@ def read_state(folder: Path) -> dict[str, Any]:
     return state if isinstance(state, dict) else {}
 
 
-def _write_state(folder: Path, state: dict[str, Any]) -> None:
+def _records(folder: Path) -> list[dict[str, Any]]:
+    return [r for r in read_state(folder).get("checkpoints", []) if isinstance(r, dict)]
+
+
+def _write_state(folder: Path, run_id: str | None, records: list[dict[str, Any]]) -> None:
     tmp = folder / f".{STATE}.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps(state))
+    tmp.write_text(json.dumps({"run_id": run_id, "checkpoints": records}))
     os.replace(tmp, folder / STATE)
 
 
 def commit(folder: Path, tmp: Path, run_id: str | None, info: dict[str, int]) -> Path:
-    """Make the finished checkpoint file ``tmp`` (in ``folder``) the new ``last.ckpt``; the
-    former one becomes ``previous.ckpt``. ``info`` (global step, epoch) goes into its record."""
-    record = {"size": tmp.stat().st_size, "sha256": sha256(tmp), **info}
-    records = [r for r in read_state(folder).get("checkpoints", []) if isinstance(r, dict)]
-    last = folder / LAST
-    if last.exists():
-        os.replace(last, folder / PREVIOUS)
-    # Old and new records together: whatever step a kill interrupts, each file on disk still
-    # matches one of them.
-    _write_state(folder, {"run_id": run_id, "checkpoints": [*records[-2:], record]})
-    os.replace(tmp, last)
-    _write_state(folder, {"run_id": run_id, "checkpoints": [*records[-1:], record]})
-    return last
-
-
-def _problem(path: Path, records: list[dict[str, Any]]) -> str | None:
-    """Why ``path`` cannot be trusted (``None``: it can)."""
-    size = path.stat().st_size
-    if records:
-        same_size = [r for r in records if r.get("size") == size]
-        if not same_size:
-            expected = " or ".join(str(r.get("size")) for r in records)
-            return f"{size} bytes, {expected} expected"
-        if sha256(path) not in {r.get("sha256") for r in same_size}:
-            return "SHA-256 does not match"
-        return None
-    return unreadable(path)  # written before checksums were recorded: the zip's own CRCs
+    """Make the finished file ``tmp`` (in ``folder``) ``last.ckpt``; the former one becomes
+    ``previous.ckpt``. ``info`` (global step, epoch) goes into its record."""
+    record, records = {"size": tmp.stat().st_size, "sha256": sha256(tmp), **info}, _records(folder)
+    if (folder / LAST).exists():
+        os.replace(folder / LAST, folder / PREVIOUS)
+    _write_state(folder, run_id, [*records[-2:], record])  # old and new: a kill now is safe
+    os.replace(tmp, folder / LAST)
+    _write_state(folder, run_id, [*records[-1:], record])
+    return folder / LAST
 
 
 def unreadable(path: Path) -> str | None:
-    """Why the checkpoint file ``path`` cannot be read (``None``: its zip entries and their
-    CRC-32 are intact). Cheap next to loading it; used for files without a record."""
+    """Why checkpoint file ``path`` cannot be read (``None``: its zip entries pass their CRC)."""
     try:
         with zipfile.ZipFile(path) as archive:
             bad = archive.testzip()
@@ -86,51 +70,52 @@ def unreadable(path: Path) -> str | None:
     return f"entry {bad} is corrupt" if bad else None
 
 
-def lock_folder(folder: Path) -> Any:
-    """Hold ``folder``'s lock for as long as the returned file stays open (the process's
-    life at most); a second process resuming the same config gets a one-line ``ValueError``
-    (two resumes at once would both run the fit to a FINISHED run)."""
-    import fcntl
-
-    folder.mkdir(parents=True, exist_ok=True)
-    handle = open(folder / ".lock", "a+")
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        handle.seek(0)
-        owner = handle.read().strip() or "another process"
-        handle.close()
-        raise ValueError(f"resume=true: {owner} is already resuming this config from {folder}; "
-                         f"wait for it to end") from None
-    handle.truncate(0)
-    handle.write(f"process {os.getpid()}")
-    handle.flush()
-    return handle
+def _problem(path: Path, records: list[dict[str, Any]]) -> str | None:
+    if not records:
+        return unreadable(path)  # written before records were kept
+    size = path.stat().st_size
+    same_size = [r for r in records if r.get("size") == size]
+    if not same_size:
+        return f"{size} bytes, {' or '.join(str(r.get('size')) for r in records)} expected"
+    if sha256(path) not in {r.get("sha256") for r in same_size}:
+        return "SHA-256 does not match"
+    return None
 
 
 def choose(folder: Path) -> Path | None:
-    """The newest intact checkpoint in ``folder`` (``None``: start from scratch); a damaged
-    file is removed and reported in one warning line."""
-    folder = Path(folder)
-    records = [r for r in read_state(folder).get("checkpoints", []) if isinstance(r, dict)]
-    damaged: list[str] = []
-    for name in (LAST, PREVIOUS):
-        path = folder / name
+    """The newest intact checkpoint in ``folder`` (``None``: start from scratch)."""
+    records, damaged = _records(folder), []
+    for path in (Path(folder) / LAST, Path(folder) / PREVIOUS):
         if not path.is_file():
             continue
         why = _problem(path, records)
         if why is None:
             if damaged:
                 log.warning("resume checkpoint %s is damaged (%s): resuming from %s instead",
-                            damaged[0], "; ".join(damaged[1:]), path)
+                            *damaged[0], path)
             return path
-        damaged += [str(path), why]
+        damaged.append((path, why))
         path.unlink(missing_ok=True)
     if damaged:
         log.warning("resume checkpoint %s is damaged (%s) and no earlier one is intact: "
-                    "starting the fit from scratch", damaged[0], "; ".join(damaged[1::2]))
+                    "starting the fit from scratch", *damaged[0])
     return None
 
 
-__all__ = ["LAST", "PREVIOUS", "STATE", "choose", "commit", "lock_folder", "read_state", "sha256",
-           "unreadable"]
+def lock_folder(folder: Path) -> Any:
+    """Hold ``folder``'s lock while the returned file is open; a second process resuming the
+    same config gets a one-line ``ValueError`` (both would run the fit to a FINISHED run)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    handle = open(folder / ".lock", "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "another process"
+        handle.close()
+        raise ValueError(f"resume=true: {holder} is already resuming this config from "
+                         f"{folder}; wait for it to end") from None
+    handle.truncate(0)
+    handle.write(f"process {os.getpid()}")
+    handle.flush()
+    return handle

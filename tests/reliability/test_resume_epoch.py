@@ -116,16 +116,18 @@ def test_truncated_only_checkpoint_starts_over_in_one_line(tmp_path, shared_cach
 
 
 def test_two_resumes_at_once_give_one_finished_run(tmp_path, shared_cache):
-    """The second of two simultaneous ``resume=true`` reruns stops with one line naming the
-    first (both used to run the fit to a FINISHED run)."""
+    """Of two ``resume=true`` reruns started together, one resumes and the other stops with
+    one line naming it (both used to run the fit to a FINISHED run)."""
     outputs = tmp_path / "out"
     _killed_after(9, outputs, shared_cache)
-    first = start([*ARGS, "resume=true"], outputs, shared_cache)
-    first.wait_for(r"resuming fit from")
-    second = run([*ARGS, "resume=true"], outputs, shared_cache)
-    assert first.finish(600) == 0, first.stderr[-3000:]
-    assert second.proc.returncode == 1, second.stderr[-3000:]
-    lines = [ln for ln in second.stderr.splitlines() if ln.startswith("vpcframe: error:")]
-    assert len(lines) == 1 and f"process {first.proc.pid} is already resuming" in lines[0], lines
+    alias = tmp_path / "out-second"  # the same folder; the helper names its logs after it
+    alias.symlink_to(outputs, target_is_directory=True)
+    jobs = [start([*ARGS, "resume=true"], where, shared_cache) for where in (outputs, alias)]
+    codes = [job.finish(900) for job in jobs]
+    assert sorted(codes) == [0, 1], [job.stderr[-2000:] for job in jobs]
+    winner, loser = jobs if codes[0] == 0 else jobs[::-1]
+    lines = [ln for ln in loser.stderr.splitlines() if ln.startswith("vpcframe: error:")]
+    assert len(lines) == 1 and f"process {winner.proc.pid} is already resuming" in lines[0], lines
+    assert "resuming fit from" in winner.stdout
     statuses = sorted(r.info.status for r, *_ in _results(outputs))
     assert statuses == ["FAILED", "FAILED", "FINISHED"]  # killed (stale), refused, resumed

@@ -7,7 +7,8 @@ Files written under the output folder:
 * ``bars_<metric>.png`` and, when the runs vary K, ``vs_K_<metric>.png`` (:mod:`.plots`).
 
 When the runs come from one sweep (``parent_run_id`` given, or every run has the same parent),
-the files are logged to that parent run under ``report/``.
+the files are logged to that parent run under ``report/``, and the parent gets Table 1 as its
+description and one metric per group and headline metric (:mod:`vpcframe.report.parent`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from typing import List, Optional
 import pandas as pd
 
 from vpcframe.report.columns import check_group_keys
-from vpcframe.report.markdown import markdown_table
+from vpcframe.report.markdown import BEST_NOTE, mark_best, markdown_table
+from vpcframe.report.parent import log_parent_summary
 from vpcframe.report.plots import write_report_plots
 from vpcframe.report.runs import (
     ReportError,
@@ -54,7 +56,8 @@ class ReportOptions:
             runs are always added (rows never average runs with different params).
         out_dir: output folder; ``None`` = ``outputs/report/<experiment or parent run id>``.
         plots: write the PNG plots.
-        log_to_parent: log the files to the sweep's parent run (when there is one).
+        log_to_parent: log the files, Table 1 and the summary metrics to the sweep's parent
+            run (when there is one).
     """
 
     tracking_uri: Optional[str] = None
@@ -106,7 +109,9 @@ def build_report(options: ReportOptions) -> Report:
         table = run_table(runs, metrics)
         shown = display_runs(table, constant, metrics)
     header = _header(selection, tracking_uri, runs, constant)
-    text = "\n".join([*header, "", markdown_table(shown, TEXT_HEADERS)])
+    marked = mark_best(shown, table, metrics, grouped=bool(options.group_by))  # #24 hook
+    note = [] if marked.equals(shown) else ["", BEST_NOTE]
+    text = "\n".join([*header, "", markdown_table(marked, TEXT_HEADERS), *note])
 
     out_dir = Path(options.out_dir or default_out_dir(selection, options.parent_run))
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -120,6 +125,7 @@ def build_report(options: ReportOptions) -> Report:
     if options.log_to_parent and selection.parent_run_id:
         for path in files:
             client.log_artifact(selection.parent_run_id, str(path), REPORT_ARTIFACT_DIR)
+        log_parent_summary(client, selection, options.group_by)
         logged_to = selection.parent_run_id
     return Report(selection, table, text, files, logged_to)
 
@@ -140,6 +146,8 @@ def _header(
         "",
         f"- source: {source} at `{tracking_uri}`",
         f"- finished runs: {len(runs)}"
+        + (f" ({selection.earlier} from earlier runs, reused by tracking.skip_completed)"
+           if selection.earlier else "")
         + "".join(f"; left out: {n} ({reason})" for reason, n in selection.skipped.items()),
     ]
     for key in constant:

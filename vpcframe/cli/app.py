@@ -81,6 +81,7 @@ def run_job(cfg: DictConfig) -> float | None:
                 artifact_location=cfg.tracking.artifact_location,
             )
             offline.guard(run, job_dir)  # reliab-b #27.3: a lost server → journal, one line
+        outcome.on_run_started(run, job_dir, redactor)  # #27: owner tags, last-chance write
     except Exception as exc:
         outcome.mark_job_dir(job_dir, exc, redactor)
         if outcome.is_user_error(exc):
@@ -100,6 +101,7 @@ def run_job(cfg: DictConfig) -> float | None:
                 log.info("resumed the fit of MLflow run %s", resume_from)
     except BaseException as caught:
         exc = outcome.as_interrupt(caught)
+        signals.worker_job_ended(exc)  # #27: a joblib worker tells the sweep it has unwound
         if isinstance(exc, Exception) and outcome.is_user_error(exc):
             raise _user_error(exc, redactor) from exc
         if exc is not caught:
@@ -152,6 +154,7 @@ def main() -> None:
     except (PluginError, ValueError) as exc:
         print(f"vpcframe: error: {exc}", file=sys.stderr)
         sys.exit(1)
+    signals.install(sweep_parent=True)  # #27: a sweep's process stops its joblib workers
     try:
         _hydra_entry()
     except signals.JobInterrupted as exc:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import logging
 import signal
 import traceback
 from pathlib import Path
@@ -108,6 +109,28 @@ def record_failure(exc: BaseException, run, job_dir: Path,
     return status
 
 
+def on_run_started(run, job_dir: Path, redact: Callable[[str], str] = str) -> None:
+    """Once the job's run exists: tag it with its owner process; register the last-chance
+    write of an immediate exit (:func:`vpcframe.cli.signals.on_exit_at_once`: the marker, the
+    run ended ``KILLED``); end the store's runs whose owner is gone (:mod:`vpcframe.tracking.owner`;
+    a failure there is a warning, never the job's end)."""
+    from vpcframe.cli import signals
+    from vpcframe.tracking.owner import end_stale_runs, owner_tags
+
+    def last_chance(signum: int) -> None:
+        mark_job_dir(job_dir, JobInterrupted(signum), redact)
+        with contextlib.suppress(Exception):  # the store may be locked by the main thread
+            run.end("KILLED")
+
+    run.set_tags(owner_tags())
+    signals.on_exit_at_once(last_chance)
+    try:
+        end_stale_runs(run.tracking_uri)
+    except Exception as exc:
+        logging.getLogger("vpcframe").warning("could not check the store for stale runs: %s",
+                                              redact(one_line(exc)))
+
+
 @contextlib.contextmanager
 def recorded(run, job_dir: Path, redact: Callable[[str], str] = str) -> Iterator[None]:
     """On an exception leaving the block, :func:`record_failure` (the folder's marker; for a
@@ -124,5 +147,5 @@ def recorded(run, job_dir: Path, redact: Callable[[str], str] = str) -> Iterator
 
 
 __all__ = ["FAILED_MARKER", "INTERRUPTED_MARKER", "UserError", "as_interrupt", "as_user_error",
-           "is_user_error", "mark_job_dir", "mlflow_status", "one_line", "record_failure",
-           "recorded"]
+           "is_user_error", "mark_job_dir", "mlflow_status",
+           "on_run_started", "one_line", "record_failure", "recorded"]

@@ -118,6 +118,7 @@ class ExperimentResult:
         seed: the run's seed (``ExperimentParts.seed``).
         title: the strategy's name (title of the plots).
         started: ``time.perf_counter()`` when the run started (the progress clock's zero).
+        parts: the run's parts (the model logged with the run records its plugins).
     """
 
     metrics: dict[str, float]
@@ -131,6 +132,7 @@ class ExperimentResult:
     seed: int
     title: str
     started: float
+    parts: ExperimentParts | None = None
 
     @property
     def final(self) -> RoundResult:
@@ -194,7 +196,7 @@ def run_experiment(parts: ExperimentParts, job_dir: Path,
     result = ExperimentResult(
         metrics={**final.metrics, **partition_metrics(final.partition)}, rounds=rounds,
         history=tracker.history, data_info=info, train=train, test=test, features=features,
-        job_dir=job_dir, seed=parts.seed, title=title, started=clock.t0)
+        job_dir=job_dir, seed=parts.seed, title=title, started=clock.t0, parts=parts)
     print(format_metrics(result.metrics), flush=True)
     return result
 

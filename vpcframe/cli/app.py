@@ -88,7 +88,7 @@ def run_job(cfg: DictConfig) -> float | None:
             run.log_params(redactor.mapping(flatten_config(resolved)))
             run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
             result = run_experiment(parts, job_dir, run)
-            record_experiment(result, run, parts.plots)
+            record_experiment(result, run, parts.plots, cfg.tracking)
             if resume_from:
                 log.info("resumed the fit of MLflow run %s", resume_from)
     except BaseException as caught:

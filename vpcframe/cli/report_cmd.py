@@ -51,6 +51,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help="output folder (default: outputs/report/<experiment or parent run>)")
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
+    parser.add_argument("--recompute", type=_comma_list, default=[], metavar="METRICS",
+                        help="first score the runs again from their predictions.csv and "
+                             "test_logits.npy with these metric plugins (comma-separated "
+                             "entry-point names) and log the values to them")
     parser.add_argument("--no-log", action="store_true",
                         help="do not log the files to the sweep's parent run")
     return parser
@@ -68,6 +72,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc).replace("group_by", "--group-by", 1))
     try:
+        if args.recompute:  # issue #22: vpcframe/serving/recompute.py
+            from vpcframe.report.runs import default_tracking_uri
+            from vpcframe.serving.recompute import recompute_runs
+
+            recompute_runs(args.tracking_uri or default_tracking_uri(), args.experiment,
+                           args.parent_run, args.recompute)
         report = build_report(options)
     except ReportError as exc:
         print(f"vpcframe-report: error: {exc}", file=sys.stderr)

@@ -57,6 +57,11 @@ class TrackingConfig:
     report_at_end: bool = False
     #: ``--group-by`` keys of that report (mean ± std over the other runs, e.g. the seeds).
     report_group_by: List[str] = field(default_factory=lambda: ["strategy"])
+    #: Log the fine-tuned classifier as an MLflow pyfunc model (``runs:/<id>/model``, also
+    #: ``<job dir>/model``), see docs/PREDICT.md.
+    log_model: bool = True
+    #: Register that model under this name in the MLflow model registry (``None``: don't).
+    register_model: Optional[str] = None
 
 
 @dataclass

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from vpcframe.config.schema import PlotsConfig
 from vpcframe.discovery.tracking import write_discovery_history
@@ -34,9 +34,10 @@ METRICS_FILE = "metrics.json"
 
 
 def record_experiment(result: ExperimentResult, run: JobRun | None,
-                      plots: PlotsConfig) -> list[Path]:
+                      plots: PlotsConfig, tracking: Any = None) -> list[Path]:
     """Write the finished experiment's files into ``result.job_dir`` and log them to ``run``
-    (``None``: files only); ``plots`` is the run's ``plots`` section (``ExperimentParts.plots``).
+    (``None``: files only); ``plots`` is the run's ``plots`` section (``ExperimentParts.plots``),
+    ``tracking`` its ``tracking`` section (``log_model``, ``register_model``).
     Returns the paths written, in order.
 
     Logs the run's last stage, ``[7/7] plots and artifacts``, and its closing line ``done in
@@ -63,6 +64,12 @@ def record_experiment(result: ExperimentResult, run: JobRun | None,
                                           seed=result.seed, gallery_classes=plots.gallery_classes):
             artifacts.append((Path(png), "plots"))
             written.append(Path(png))
+    # predictions.csv, test_logits.npy, plots/failure_gallery.png, the model (issue #22)
+    from vpcframe.serving.record import record_predictions
+
+    extra = record_predictions(result, run, tracking, plots.enabled)
+    artifacts += extra
+    written += [path for path, _ in extra]
     if run is not None:
         for path, artifact_path in artifacts:
             run.log_artifact(path, artifact_path)

@@ -1,0 +1,148 @@
+"""The ``vpcframe-predict`` console script: classify image files with a run's model, or export
+its network (docs/PREDICT.md).
+
+    vpcframe-predict --model runs:/<id>/model photos/ --top-k 5 --out predictions.csv
+    vpcframe-predict --model models:/NAME/1 a.png b.jpg
+    vpcframe-predict --model outputs/2026-12-18/08-00-00 --export onnx --out model.onnx
+
+``--model`` is an MLflow model URI or a folder: a model folder (holding ``MLmodel``) or a job
+folder (holding ``model/``). Images are decoded and resized as the loaders do
+(vpcframe/data/image_io.py); an undecodable file is reported on stderr and skipped. The CSV
+has the ``image`` path, then the top-k table of vpcframe/serving/topk.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from vpcframe.data.image_io import IMAGE_SUFFIXES
+
+PROG = "vpcframe-predict"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description="Classify images with a vpcframe "
+                                     "run's model (top-k places and positions), or export it.")
+    parser.add_argument("--model", required=True, metavar="SOURCE",
+                        help="runs:/<id>/model, models:/<name>/<version>, a model folder or a "
+                             "job folder")
+    parser.add_argument("images", nargs="*", type=Path, metavar="IMAGE|FOLDER",
+                        help=f"image files, or folders searched recursively for "
+                             f"{'/'.join(IMAGE_SUFFIXES)}")
+    parser.add_argument("--top-k", type=int, default=5, help="classes per image (default 5)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output file (default predictions.csv, or model.onnx with --export)")
+    parser.add_argument("--batch-size", type=int, default=64)
+    parser.add_argument("--export", choices=["onnx"], default=None,
+                        help="write the network in this format instead of predicting")
+    parser.add_argument("--tracking-uri", default=None,
+                        help="for runs:/ and models:/ (default: $MLFLOW_TRACKING_URI, else "
+                             "sqlite:///<cwd>/outputs/mlflow.db)")
+    return parser
+
+
+def resolve_model(source: str, tracking_uri: str | None) -> str:
+    """The local folder or MLflow URI of ``source`` (see the module docstring); sets the
+    tracking URI for ``runs:/`` and ``models:/``. Raises ``ValueError`` for a folder without a
+    model."""
+    path = Path(source).expanduser()
+    if path.is_dir():
+        for folder in (path, path / "model"):
+            if (folder / "MLmodel").is_file():
+                return str(folder.resolve())
+        raise ValueError(f"--model {source}: neither a model folder (MLmodel) nor a job folder "
+                         f"with model/MLmodel")
+    if "://" not in source and ":/" not in source:
+        raise ValueError(f"--model {source}: no such folder, and not an MLflow model URI "
+                         f"(runs:/<id>/model, models:/<name>/<version>)")
+    import mlflow
+
+    from vpcframe.report.runs import default_tracking_uri
+
+    mlflow.set_tracking_uri(tracking_uri or default_tracking_uri())
+    return source
+
+
+def image_files(inputs: list[Path]) -> list[Path]:
+    """The files of ``inputs``: files as given, folders' image files sorted, recursively.
+    Raises ``ValueError`` naming a missing input, or when nothing is found."""
+    files: list[Path] = []
+    for item in inputs:
+        if item.is_dir():
+            files += sorted(p for p in item.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
+        elif item.is_file():
+            files.append(item)
+        else:
+            raise ValueError(f"{item}: no such file or folder")
+    if not files:
+        raise ValueError(f"no image ({'/'.join(IMAGE_SUFFIXES)}) in {' '.join(map(str, inputs))}")
+    return files
+
+
+def predict_files(model, files: list[Path], top_k: int, batch_size: int):
+    """The CSV table for ``files`` with the loaded pyfunc ``model``; bad images are reported
+    on stderr and left out. Returns ``(table, number skipped)``."""
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    from vpcframe.data.errors import BadImageError
+    from vpcframe.data.image_io import ImageTransform, load_transformed
+
+    transform = ImageTransform(int(model.unwrap_python_model().meta["image_size"]))
+    frames, skipped, names, batch = [], 0, [], []
+
+    def flush() -> None:
+        if batch:
+            table = model.predict(np.stack(batch), params={"top_k": top_k})
+            frames.append(table.assign(image=[str(n) for n in names])[["image", *table.columns]])
+            names.clear(), batch.clear()
+
+    for path in tqdm(files, desc="predict", unit="img"):
+        try:
+            batch.append(load_transformed(path, transform))
+        except BadImageError as exc:
+            print(f"{PROG}: warning: {exc} (skipped)", file=sys.stderr)
+            skipped += 1
+            continue
+        names.append(path)
+        if len(batch) == batch_size:
+            flush()
+    flush()
+    return (pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()), skipped
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.top_k < 1 or args.batch_size < 1:
+        parser.error("--top-k and --batch-size must be integers >= 1")
+    try:
+        uri = resolve_model(args.model, args.tracking_uri)
+        files = [] if args.export else image_files(args.images)
+    except ValueError as exc:
+        parser.error(str(exc))
+    import mlflow.pyfunc
+
+    os.environ.setdefault("MLFLOW_DISABLE_ENV_MANAGER_CONDA_WARNING", "true")
+    model = mlflow.pyfunc.load_model(uri)
+    if args.export:
+        from vpcframe.serving.export import export_onnx
+
+        out = export_onnx(model.unwrap_python_model(), args.out or Path("model.onnx"))
+        print(f"wrote {out}")
+        return 0
+    table, skipped = predict_files(model, files, args.top_k, args.batch_size)
+    out = args.out or Path("predictions.csv")
+    table.to_csv(out, index=False)
+    print(f"wrote {len(table)} predictions to {out}" + (f" ({skipped} bad images skipped)"
+                                                         if skipped else ""))
+    return 0 if len(table) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

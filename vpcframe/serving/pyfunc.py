@@ -1,0 +1,142 @@
+"""The run's classifier as an MLflow pyfunc model (``runs:/<id>/model``, ``<job dir>/model``).
+
+The model folder holds three artifacts and needs neither Hydra nor any vpcframe config to load
+(only torch, pandas, Pillow, MLflow and this module of the installed vpcframe):
+
+- ``network.pt``: the fine-tuned classifier as TorchScript, traced from the run's
+  ``PlaceClassifier`` in eval mode with its extractor's preprocessing inside:
+  ``(B, S, S, 3)`` uint8 RGB → ``(B, C)`` float32 logits;
+- ``classes.csv``: the class table (vpcframe/serving/classes.py);
+- ``model.json``: ``image_size`` S, the ``mean``/``std`` the network normalises with, the
+  resize rule, the default ``top_k``, the run id and the vpcframe/plugin ``versions``.
+
+``predict(images, params={"top_k": k})`` takes a ``(B, H, W, 3)`` uint8 RGB array (an image of
+another size is resized to S×S with Pillow's bilinear filter, as the loaders do) and returns the
+top-k table of vpcframe/serving/topk.py. Image files go through ``vpcframe-predict``.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+
+import mlflow.pyfunc
+import numpy as np
+import pandas as pd
+
+#: Artifact folder of the model in the run, and its folder in the job directory.
+MODEL_ARTIFACT = "model"
+NETWORK_FILE, CLASSES_FILE, META_FILE = "network.pt", "classes.csv", "model.json"
+DEFAULT_TOP_K = 5
+
+
+def resize_batch(images: Any, size: int) -> np.ndarray:
+    """``images`` (``(B, H, W, 3)`` or one ``(H, W, 3)`` uint8 array, or a list of such arrays)
+    as a ``(B, size, size, 3)`` uint8 array; other sizes resized (Pillow bilinear)."""
+    from PIL import Image
+
+    items = [images] if isinstance(images, np.ndarray) and images.ndim == 3 else list(images)
+    out = np.empty((len(items), size, size, 3), dtype=np.uint8)
+    for i, image in enumerate(items):
+        a = np.asarray(image)
+        if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] != 3:
+            raise ValueError(f"image {i}: expected an (H, W, 3) uint8 RGB array, "
+                             f"got {a.shape} {a.dtype}")
+        if a.shape[:2] != (size, size):
+            a = np.asarray(Image.fromarray(np.ascontiguousarray(a)).resize(
+                (size, size), Image.Resampling.BILINEAR))
+        out[i] = a
+    return out
+
+
+class PlaceModel(mlflow.pyfunc.PythonModel):
+    """The pyfunc model of the module docstring."""
+
+    def load_context(self, context) -> None:
+        import torch
+
+        self.network = torch.jit.load(context.artifacts["network"], map_location="cpu").eval()
+        self.classes = pd.read_csv(context.artifacts["classes"])
+        self.meta = json.loads(Path(context.artifacts["meta"]).read_text())
+
+    def logits(self, images: Any, batch_size: int = 64) -> np.ndarray:
+        """``(B, C)`` float32 logits of ``images`` (as :func:`resize_batch` takes them)."""
+        import torch
+
+        batch = resize_batch(images, int(self.meta["image_size"]))
+        out = [np.empty((0, len(self.classes)), np.float32)]
+        with torch.inference_mode():
+            for start in range(0, len(batch), batch_size):
+                chunk = torch.from_numpy(batch[start:start + batch_size])
+                out.append(self.network(chunk).float().numpy())
+        return np.concatenate(out)
+
+    def predict(self, context, model_input, params: dict[str, Any] | None = None) -> pd.DataFrame:
+        from vpcframe.serving.topk import topk_frame
+
+        top_k = int((params or {}).get("top_k") or self.meta.get("top_k", DEFAULT_TOP_K))
+        return topk_frame(self.logits(model_input), self.classes, top_k)
+
+
+def trace_network(model, example: np.ndarray):
+    """TorchScript of ``model`` (a ``PlaceClassifier``, moved to the CPU and left in eval mode),
+    traced on the ``(B, S, S, 3)`` uint8 ``example``: its eval-mode forward (the extractor's
+    preprocessing, the backbone, the head), outside Lightning (no Trainer needed)."""
+    import torch
+
+    class Forward(torch.nn.Module):
+        """``model``'s forward; its parameters registered here, the LightningModule itself
+        not (tracing it whole asks for its Trainer)."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.backbone, self.head = model.backbone, model.head
+
+        def forward(self, images: torch.Tensor) -> torch.Tensor:
+            return model(images)
+
+    model.cpu().eval()
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # TracerWarnings of shape checks (fixed S × S input)
+        return torch.jit.trace(Forward().eval(), torch.from_numpy(np.ascontiguousarray(example)),
+                               check_trace=False)
+
+
+def save_place_model(path: Path, network, classes: pd.DataFrame, meta: dict[str, Any],
+                     example: np.ndarray) -> Path:
+    """Write the model folder at ``path`` (must not exist): ``network`` (TorchScript),
+    ``classes``, ``meta`` (``image_size`` at least), the ``(b, S, S, 3)`` uint8 input example
+    and a signature (uint8 tensor ``(-1, -1, -1, 3)`` in, the top-k table out, param ``top_k``)."""
+    import tempfile
+
+    import mlflow
+    import torch
+    from mlflow.models import ModelSignature
+    from mlflow.types import ParamSchema, ParamSpec, Schema, TensorSpec
+
+    from vpcframe import __version__
+    from vpcframe.serving.topk import topk_frame
+
+    top_k = int(meta.setdefault("top_k", DEFAULT_TOP_K))
+    with tempfile.TemporaryDirectory() as tmp:
+        files = {"network": Path(tmp) / NETWORK_FILE, "classes": Path(tmp) / CLASSES_FILE,
+                 "meta": Path(tmp) / META_FILE}
+        torch.jit.save(network, str(files["network"]))
+        classes.to_csv(files["classes"], index=False)
+        files["meta"].write_text(json.dumps(meta, indent=2, sort_keys=True))
+        dummy = np.zeros((1, len(classes)), np.float32)
+        signature = ModelSignature(
+            inputs=Schema([TensorSpec(np.dtype(np.uint8), (-1, -1, -1, 3))]),
+            outputs=mlflow.models.infer_signature(topk_frame(dummy, classes, top_k)).inputs,
+            params=ParamSchema([ParamSpec("top_k", "long", top_k)]))
+        mlflow.pyfunc.save_model(
+            str(path), python_model=PlaceModel(),
+            artifacts={k: str(v) for k, v in files.items()}, signature=signature,
+            input_example=(np.ascontiguousarray(example), {"top_k": top_k}),
+            # Given, not inferred: inferring loads the model in a subprocess (seconds).
+            pip_requirements=[f"vpcframe=={__version__}", f"torch=={version('torch')}",
+                              f"mlflow=={mlflow.__version__}", "pandas", "pillow"])
+    return Path(path)

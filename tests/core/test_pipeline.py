@@ -14,6 +14,7 @@ from mlflow.tracking import MlflowClient
 
 from vpcframe.discovery.tracking import partition_metrics
 from vpcframe.pipeline import ExperimentParts, ExperimentResult, build_parts, format_metrics, run_experiment
+from vpcframe.serving.predictions import LOGITS_ARTIFACT, PREDICTIONS_ARTIFACT
 from vpcframe.tracking import names
 from vpcframe.tracking.experiment import METRICS_FILE, record_experiment
 from vpcframe.tracking.mlflow_run import start_job_run
@@ -95,7 +96,8 @@ def test_without_a_run_the_result_is_typed_and_nothing_is_logged(tmp_path, share
     assert not list(tmp_path.rglob("*.db")) and not (tmp_path / "mlruns").exists()
 
     written = record_experiment(result, None, parts.plots)
-    assert written == [job / METRICS_FILE, job / names.PER_CLASS_ARTIFACT]
+    assert written == [job / METRICS_FILE, job / names.PER_CLASS_ARTIFACT,
+                       job / PREDICTIONS_ARTIFACT, job / LOGITS_ARTIFACT]  # no model: no tracking
     assert json.loads((job / METRICS_FILE).read_text()) == pytest.approx(result.metrics)
     table = pd.read_csv(job / names.PER_CLASS_ARTIFACT)
     assert len(table) == final.partition.n_classes
@@ -138,7 +140,8 @@ def test_with_a_run_the_rounds_log_as_they_go_and_record_experiment_logs_the_res
     assert pngs and all(p.is_file() for p in written)
     assert artifact_paths(client, run.run_id) == {
         names.PARTITION_ARTIFACT, names.PARTITION_MAP_ARTIFACT, METRICS_FILE,
-        names.PER_CLASS_ARTIFACT, *pngs}
+        names.PER_CLASS_ARTIFACT, PREDICTIONS_ARTIFACT, LOGITS_ARTIFACT, *pngs}
+    assert "plots/failure_gallery.png" in pngs
     local = Path(client.download_artifacts(run.run_id, METRICS_FILE, str(tmp_path / "dl")))
     recorded = json.loads(local.read_text())
     assert recorded == pytest.approx(result.metrics)

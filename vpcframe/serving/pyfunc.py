@@ -52,33 +52,36 @@ def resize_batch(images: Any, size: int) -> np.ndarray:
     return out
 
 
-class PlaceModel(mlflow.pyfunc.PythonModel):
-    """The pyfunc model of the module docstring."""
+with warnings.catch_warnings():  # MLflow's hint to add type hints to predict: not wanted
+    warnings.simplefilter("ignore", UserWarning)
 
-    def load_context(self, context) -> None:
-        import torch
+    class PlaceModel(mlflow.pyfunc.PythonModel):
+        """The pyfunc model of the module docstring."""
 
-        self.network = torch.jit.load(context.artifacts["network"], map_location="cpu").eval()
-        self.classes = pd.read_csv(context.artifacts["classes"])
-        self.meta = json.loads(Path(context.artifacts["meta"]).read_text())
+        def load_context(self, context) -> None:
+            import torch
 
-    def logits(self, images: Any, batch_size: int = 64) -> np.ndarray:
-        """``(B, C)`` float32 logits of ``images`` (as :func:`resize_batch` takes them)."""
-        import torch
+            self.network = torch.jit.load(context.artifacts["network"], map_location="cpu").eval()
+            self.classes = pd.read_csv(context.artifacts["classes"])
+            self.meta = json.loads(Path(context.artifacts["meta"]).read_text())
 
-        batch = resize_batch(images, int(self.meta["image_size"]))
-        out = [np.empty((0, len(self.classes)), np.float32)]
-        with torch.inference_mode():
-            for start in range(0, len(batch), batch_size):
-                chunk = torch.from_numpy(batch[start:start + batch_size])
-                out.append(self.network(chunk).float().numpy())
-        return np.concatenate(out)
+        def logits(self, images: Any, batch_size: int = 64) -> np.ndarray:
+            """``(B, C)`` float32 logits of ``images`` (as :func:`resize_batch` takes them)."""
+            import torch
 
-    def predict(self, context, model_input, params: dict[str, Any] | None = None) -> pd.DataFrame:
-        from vpcframe.serving.topk import topk_frame
+            batch = resize_batch(images, int(self.meta["image_size"]))
+            out = [np.empty((0, len(self.classes)), np.float32)]
+            with torch.inference_mode():
+                for start in range(0, len(batch), batch_size):
+                    chunk = torch.from_numpy(batch[start:start + batch_size])
+                    out.append(self.network(chunk).float().numpy())
+            return np.concatenate(out)
 
-        top_k = int((params or {}).get("top_k") or self.meta.get("top_k", DEFAULT_TOP_K))
-        return topk_frame(self.logits(model_input), self.classes, top_k)
+        def predict(self, context, model_input, params: dict[str, Any] | None = None) -> pd.DataFrame:
+            from vpcframe.serving.topk import topk_frame
+
+            top_k = int((params or {}).get("top_k") or self.meta.get("top_k", DEFAULT_TOP_K))
+            return topk_frame(self.logits(model_input), self.classes, top_k)
 
 
 def trace_network(model, example: np.ndarray):
@@ -121,7 +124,8 @@ def save_place_model(path: Path, network, classes: pd.DataFrame, meta: dict[str,
     from vpcframe.serving.topk import topk_frame
 
     top_k = int(meta.setdefault("top_k", DEFAULT_TOP_K))
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # torch.jit's deprecation, MLflow's integer-column hint
         files = {"network": Path(tmp) / NETWORK_FILE, "classes": Path(tmp) / CLASSES_FILE,
                  "meta": Path(tmp) / META_FILE}
         torch.jit.save(network, str(files["network"]))

@@ -30,7 +30,7 @@ def record_predictions(result: ExperimentResult, run: JobRun | None, tracking: A
                        plots_enabled: bool) -> list[tuple[Path, str | None]]:
     """Write the module's files into ``result.job_dir`` and log the model to ``run``; return
     the other ``(file, artifact folder)`` pairs for the recorder to log. ``tracking``: the
-    run's ``tracking`` section (``log_model``, ``register_model``)."""
+    run's ``tracking`` section (``log_model``, ``register_model``); ``None``: no model."""
     job_dir = Path(result.job_dir)
     final = result.final
     classes = class_table(result.train.poses, final.partition.labels, final.ctx.logits.shape[1])
@@ -41,7 +41,7 @@ def record_predictions(result: ExperimentResult, run: JobRun | None, tracking: A
         png = plot_failure_gallery(job_dir / "plots" / FAILURE_GALLERY, final.ctx, result.train,
                                    result.test)
         out.append((Path(png), "plots"))
-    if getattr(tracking, "log_model", True):
+    if tracking is not None and tracking.log_model:
         started = time.perf_counter()
         model_dir = save_run_model(result, classes, None if run is None else run.run_id)
         if run is not None:

@@ -44,6 +44,29 @@ def wait_ready(url: str, proc: subprocess.Popen, timeout: float) -> None:
     raise AssertionError(f"{url} did not answer within {timeout} s")
 
 
+def group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+def stop_group(proc: subprocess.Popen, grace: float = 30) -> bool:
+    """SIGTERM the process group of ``proc``; SIGKILL what is left after ``grace`` seconds.
+    True when the whole group ended on SIGTERM."""
+    os.killpg(proc.pid, signal.SIGTERM)
+    deadline = time.monotonic() + grace
+    while time.monotonic() < deadline:
+        proc.poll()  # reap the leader, so that it does not count as alive
+        if not group_alive(proc.pid):
+            return True
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    return False
+
+
 def test_served_model_answers_a_batch_with_the_runs_top5(tiny_run, tmp_path):
     port = free_port()
     # mlflow starts `uvicorn` by name: the environment's bin folder must be on PATH
@@ -63,14 +86,8 @@ def test_served_model_answers_a_batch_with_the_runs_top5(tiny_run, tmp_path):
         with urllib.request.urlopen(request, timeout=120) as answer:
             served = pd.DataFrame(json.loads(answer.read())["predictions"])
     finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=30)
+        stopped = stop_group(proc) if group_alive(proc.pid) else True
     run_rows = pd.read_csv(tiny_run.job_dir / "predictions.csv").iloc[:16]
     assert (top_class_matrix(served) == top_class_matrix(run_rows)).all()
     assert np.allclose(served["score_1"], run_rows["score_1"], atol=1e-6)
-    with pytest.raises(ProcessLookupError):  # the whole group is gone
-        os.killpg(proc.pid, 0)
+    assert stopped and not group_alive(proc.pid)  # the server and its workers ended on SIGTERM

@@ -1,10 +1,6 @@
-"""The failure gallery: the worst-localized valid test images beside the training images at
-the medoids of their ground-truth and predicted (top-1) classes (``plots/failure_gallery.png``).
-
-A test image's error is ``loc_error_m`` of ``predictions.csv`` (vpcframe/serving/predictions.py):
-the distance from the medoid of its top-1 class to its true position, what ``test/loc_median_m``
-summarises. Ties keep test order.
-"""
+"""The failure gallery (``plots/failure_gallery.png``): the worst-localized valid test images
+(top-1 error, as ``test/loc_median_m``; ties in test order) beside the medoid images of their
+true and predicted classes."""
 
 from __future__ import annotations
 
@@ -18,8 +14,6 @@ from vpcframe.plots.figure import CORRECT, INVALID, WRONG, message, new_figure, 
 from vpcframe.plots.gallery import _tile, _tile_grid
 from vpcframe.plugins.contracts import EvalContext
 from vpcframe.types import Session
-
-FAILURE_GALLERY = "failure_gallery.png"
 
 
 def worst_localized(ctx: EvalContext, n: int) -> tuple[np.ndarray, np.ndarray]:

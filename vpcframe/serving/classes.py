@@ -1,12 +1,5 @@
-"""The class table of a partition: what a prediction needs to turn a class id into a place.
-
-One row per class ``0..C-1`` (columns of :data:`CLASS_COLUMNS`): ``n_images`` (training images
-in the class), ``centroid_x``/``centroid_y`` (mean training position, metres), ``heading_deg``
-(circular mean of the training yaws, degrees in (-180, 180]), ``medoid_x``/``medoid_y`` (the
-medoid of the class's training positions: the position the localization metric scores, see
-vpcframe/metrics/localization.py), ``medoid_index`` (its row in the training session, time order)
-and ``medoid_utime`` (its timestamp, µs: NCLT names the image file ``<utime>.tiff``).
-"""
+"""The class table of a partition (columns :data:`CLASS_COLUMNS`, one row per class, docs/PREDICT.md):
+size, centroid and medoid position (metres), circular mean heading (degrees), medoid image."""
 
 from __future__ import annotations
 
@@ -21,22 +14,18 @@ CLASS_COLUMNS = ("class", "n_images", "centroid_x", "centroid_y", "heading_deg",
 
 
 def class_table(poses: Poses, labels: np.ndarray, n_classes: int) -> pd.DataFrame:
-    """The table of the module docstring for training ``poses`` labelled ``labels`` ((N,) int in
-    ``[0, n_classes)``). An empty class has ``n_images`` 0 and NaN positions (index -1)."""
+    """The table for training ``poses`` labelled ``labels`` ((N,) int in ``[0, n_classes)``); an
+    empty class has ``n_images`` 0, NaN positions and medoid index/utime -1."""
     labels = np.asarray(labels, dtype=np.int64)
-    counts = np.bincount(labels, minlength=n_classes).astype(np.float64)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        centroid = np.stack([np.bincount(labels, poses.xy[:, i], n_classes) for i in (0, 1)], 1)
-        centroid /= counts[:, None]
-    sin = np.bincount(labels, np.sin(poses.yaw), n_classes)
-    cos = np.bincount(labels, np.cos(poses.yaw), n_classes)
-    heading = np.where(counts > 0, np.degrees(np.arctan2(sin, cos)), np.nan)
+    counts = np.bincount(labels, minlength=n_classes)
+    sums = [np.bincount(labels, w, n_classes) for w in (*poses.xy.T, np.sin(poses.yaw),
+                                                         np.cos(poses.yaw))]
     medoids = class_medoids(poses.xy, labels, n_classes, progress=False)
-    has = medoids.index >= 0
-    return pd.DataFrame({
-        "class": np.arange(n_classes), "n_images": counts.astype(np.int64),
-        "centroid_x": centroid[:, 0], "centroid_y": centroid[:, 1], "heading_deg": heading,
-        "medoid_x": medoids.xy[:, 0], "medoid_y": medoids.xy[:, 1],
-        "medoid_index": medoids.index,
-        "medoid_utime": np.where(has, poses.utime[np.maximum(medoids.index, 0)], -1),
-    })
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return pd.DataFrame({
+            "class": np.arange(n_classes), "n_images": counts, "centroid_x": sums[0] / counts,
+            "centroid_y": sums[1] / counts,
+            "heading_deg": np.where(counts > 0, np.degrees(np.arctan2(sums[2], sums[3])), np.nan),
+            "medoid_x": medoids.xy[:, 0], "medoid_y": medoids.xy[:, 1], "medoid_index": medoids.index,
+            "medoid_utime": np.where(medoids.index >= 0, poses.utime[np.maximum(medoids.index, 0)], -1),
+        })

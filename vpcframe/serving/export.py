@@ -1,30 +1,17 @@
-"""ONNX export of a run's network (``vpcframe-predict --model ... --export onnx``).
-
-The ONNX graph is the pyfunc model's TorchScript network: input ``images``, ``(B, S, S, 3)``
-uint8 RGB (S = ``image_size`` of ``model.json``, B free), output ``logits``, ``(B, C)`` float32;
-preprocessing (scaling, normalisation) is inside. The class table stays with the MLflow model
-(``classes.csv``); docs/PREDICT.md shows how to rank with onnxruntime. Needs ``onnx`` and ``onnxscript``
-(the ``[onnx]`` extra: ``pip install 'vpcframe[onnx]'``).
-"""
+"""ONNX export of a run's network (``vpcframe-predict --export onnx``; needs the ``[onnx]``
+extra). Input ``images`` ``(B, S, S, 3)`` uint8 RGB, output ``logits`` ``(B, C)`` float32."""
 
 from __future__ import annotations
 
 import warnings
 from pathlib import Path
 
-#: ONNX operator set of the export.
-OPSET = 18
-
 
 def export_onnx(place_model, out: Path) -> Path:
-    """Write the network of ``place_model`` (a loaded :class:`~vpcframe.serving.pyfunc.PlaceModel`)
-    to ``out`` as ONNX; return ``out``. Raises ``RuntimeError`` when ``onnx``/``onnxscript`` are
-    missing.
+    """Write the network of a loaded :class:`~vpcframe.serving.pyfunc.PlaceModel` to ``out``.
 
-    The TorchScript network is converted to an ``ExportedProgram`` first and exported with
-    torch's dynamo exporter: the TorchScript-based exporter drops in-place writes through a view
-    (``normalize_images``' channels-last scaling), which gave wrong logits.
-    """
+    Through an ``ExportedProgram`` and torch's dynamo exporter: the TorchScript-based exporter
+    drops in-place writes through a view (``normalize_images``' channels-last scaling)."""
     import torch
 
     try:
@@ -37,12 +24,10 @@ def export_onnx(place_model, out: Path) -> Path:
 
     size = int(place_model.meta["image_size"])
     example = (torch.zeros((2, size, size, 3), dtype=torch.uint8),)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         program = TS2EPConverter(place_model.network, example).convert()
         torch.onnx.export(program, example, str(out), input_names=["images"],
-                          output_names=["logits"], opset_version=OPSET, dynamo=True,
-                          external_data=False)
-    return out
+                          output_names=["logits"], opset_version=18, external_data=False)
+    return Path(out)

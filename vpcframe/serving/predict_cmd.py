@@ -1,20 +1,13 @@
 """The ``vpcframe-predict`` console script: classify image files with a run's model, or export
 its network (docs/PREDICT.md).
 
-    vpcframe-predict --model runs:/<id>/model photos/ --top-k 5 --out predictions.csv
-    vpcframe-predict --model models:/NAME/1 a.png b.jpg
-    vpcframe-predict --model outputs/2026-12-18/08-00-00 --export onnx --out model.onnx
-
-``--model`` is an MLflow model URI or a folder: a model folder (holding ``MLmodel``) or a job
-folder (holding ``model/``). Images are decoded and resized as the loaders do
-(vpcframe/data/image_io.py); an undecodable file is reported on stderr and skipped. The CSV
-has the ``image`` path, then the top-k table of vpcframe/serving/topk.py.
+    vpcframe-predict --model runs:/<id>/model|models:/NAME/1|<job or model folder> IMAGES|FOLDER
+                     [--top-k 5] [--out predictions.csv] [--export onnx]
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -29,27 +22,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description="Classify images with a vpcframe "
                                      "run's model (top-k places and positions), or export it.")
     parser.add_argument("--model", required=True, metavar="SOURCE",
-                        help="runs:/<id>/model, models:/<name>/<version>, a model folder or a "
-                             "job folder")
+                        help="runs:/<id>/model, models:/<name>/<version>, a model or job folder")
     parser.add_argument("images", nargs="*", type=Path, metavar="IMAGE|FOLDER",
-                        help=f"image files, or folders searched recursively for "
-                             f"{'/'.join(IMAGE_SUFFIXES)}")
+                        help=f"files, or folders searched recursively for {'/'.join(IMAGE_SUFFIXES)}")
     parser.add_argument("--top-k", type=int, default=5, help="classes per image (default 5)")
     parser.add_argument("--out", type=Path, default=None,
                         help="output file (default predictions.csv, or model.onnx with --export)")
     parser.add_argument("--batch-size", type=int, default=64)
     parser.add_argument("--export", choices=["onnx"], default=None,
                         help="write the network in this format instead of predicting")
-    parser.add_argument("--tracking-uri", default=None,
-                        help="for runs:/ and models:/ (default: $MLFLOW_TRACKING_URI, else "
-                             "sqlite:///<cwd>/outputs/mlflow.db)")
+    parser.add_argument("--tracking-uri", default=None, help="for runs:/ and models:/ (default: "
+                        "$MLFLOW_TRACKING_URI, else sqlite:///<cwd>/outputs/mlflow.db)")
     return parser
 
 
 def resolve_model(source: str, tracking_uri: str | None) -> str:
-    """The local folder or MLflow URI of ``source`` (see the module docstring); sets the
-    tracking URI for ``runs:/`` and ``models:/``. Raises ``ValueError`` for a folder without a
-    model."""
+    """The model folder or MLflow URI of ``source`` (a job folder holds ``model/``); sets the
+    tracking URI for URIs. ``ValueError`` naming ``source`` when it is neither."""
     path = Path(source).expanduser()
     if path.is_dir():
         for folder in (path, path / "model"):
@@ -57,7 +46,7 @@ def resolve_model(source: str, tracking_uri: str | None) -> str:
                 return str(folder.resolve())
         raise ValueError(f"--model {source}: neither a model folder (MLmodel) nor a job folder "
                          f"with model/MLmodel")
-    if "://" not in source and ":/" not in source:
+    if ":/" not in source:
         raise ValueError(f"--model {source}: no such folder, and not an MLflow model URI "
                          f"(runs:/<id>/model, models:/<name>/<version>)")
     import mlflow
@@ -69,24 +58,22 @@ def resolve_model(source: str, tracking_uri: str | None) -> str:
 
 
 def image_files(inputs: list[Path]) -> list[Path]:
-    """The files of ``inputs``: files as given, folders' image files sorted, recursively.
-    Raises ``ValueError`` naming a missing input, or when nothing is found."""
+    """Files as given, folders' image files sorted (recursively); ``ValueError`` naming a
+    missing input, or when there is no image."""
     files: list[Path] = []
     for item in inputs:
-        if item.is_dir():
-            files += sorted(p for p in item.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
-        elif item.is_file():
-            files.append(item)
-        else:
+        if not item.exists():
             raise ValueError(f"{item}: no such file or folder")
+        files += sorted(p for p in item.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES) \
+            if item.is_dir() else [item]
     if not files:
         raise ValueError(f"no image ({'/'.join(IMAGE_SUFFIXES)}) in {' '.join(map(str, inputs))}")
     return files
 
 
 def predict_files(model, files: list[Path], top_k: int, batch_size: int):
-    """The CSV table for ``files`` with the loaded pyfunc ``model``; bad images are reported
-    on stderr and left out. Returns ``(table, number skipped)``."""
+    """``(table, number skipped)`` for ``files`` with the loaded pyfunc ``model``; images are
+    decoded and resized as the loaders do, a bad one reported on stderr and left out."""
     import pandas as pd
     from tqdm.auto import tqdm
 
@@ -94,25 +81,18 @@ def predict_files(model, files: list[Path], top_k: int, batch_size: int):
     from vpcframe.data.image_io import ImageTransform, load_transformed
 
     transform = ImageTransform(int(model.unwrap_python_model().meta["image_size"]))
-    frames, skipped, names, batch = [], 0, [], []
-
-    def flush() -> None:
-        if batch:
-            table = model.predict(np.stack(batch), params={"top_k": top_k})
-            frames.append(table.assign(image=[str(n) for n in names])[["image", *table.columns]])
-            names.clear(), batch.clear()
-
-    for path in tqdm(files, desc="predict", unit="img"):
+    frames, names, batch, skipped = [], [], [], 0
+    for i, path in enumerate(tqdm(files, desc="predict", unit="img")):
         try:
             batch.append(load_transformed(path, transform))
+            names.append(str(path))
         except BadImageError as exc:
             print(f"{PROG}: warning: {exc} (skipped)", file=sys.stderr)
             skipped += 1
-            continue
-        names.append(path)
-        if len(batch) == batch_size:
-            flush()
-    flush()
+        if batch and (len(batch) == batch_size or i == len(files) - 1):
+            table = model.predict(np.stack(batch), params={"top_k": top_k})
+            frames.append(pd.concat([pd.DataFrame({"image": names}), table], axis=1))
+            names, batch = [], []
     return (pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()), skipped
 
 
@@ -128,19 +108,17 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     import mlflow.pyfunc
 
-    os.environ.setdefault("MLFLOW_DISABLE_ENV_MANAGER_CONDA_WARNING", "true")
     model = mlflow.pyfunc.load_model(uri)
     if args.export:
         from vpcframe.serving.export import export_onnx
 
-        out = export_onnx(model.unwrap_python_model(), args.out or Path("model.onnx"))
-        print(f"wrote {out}")
+        print(f"wrote {export_onnx(model.unwrap_python_model(), args.out or Path('model.onnx'))}")
         return 0
     table, skipped = predict_files(model, files, args.top_k, args.batch_size)
     out = args.out or Path("predictions.csv")
     table.to_csv(out, index=False)
-    print(f"wrote {len(table)} predictions to {out}" + (f" ({skipped} bad images skipped)"
-                                                         if skipped else ""))
+    print(f"wrote {len(table)} predictions to {out}"
+          + (f" ({skipped} bad images skipped)" if skipped else ""))
     return 0 if len(table) else 1
 
 

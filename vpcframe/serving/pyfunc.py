@@ -1,18 +1,12 @@
-"""The run's classifier as an MLflow pyfunc model (``runs:/<id>/model``, ``<job dir>/model``).
+"""The run's classifier as an MLflow pyfunc model (``runs:/<id>/model`` and ``<job dir>/model``).
 
-The model folder holds three artifacts and needs neither Hydra nor any vpcframe config to load
-(only torch, pandas, Pillow, MLflow and this module of the installed vpcframe):
-
-- ``network.pt``: the fine-tuned classifier as TorchScript, traced from the run's
-  ``PlaceClassifier`` in eval mode with its extractor's preprocessing inside:
-  ``(B, S, S, 3)`` uint8 RGB → ``(B, C)`` float32 logits;
-- ``classes.csv``: the class table (vpcframe/serving/classes.py);
-- ``model.json``: ``image_size`` S, the ``mean``/``std`` the network normalises with, the
-  resize rule, the default ``top_k``, the run id and the vpcframe/plugin ``versions``.
-
-``predict(images, params={"top_k": k})`` takes a ``(B, H, W, 3)`` uint8 RGB array (an image of
-another size is resized to S×S with Pillow's bilinear filter, as the loaders do) and returns the
-top-k table of vpcframe/serving/topk.py. Image files go through ``vpcframe-predict``.
+Artifacts: ``network.pt`` (TorchScript of the fine-tuned classifier in eval mode, the
+extractor's preprocessing inside: ``(B, S, S, 3)`` uint8 RGB → ``(B, C)`` float32 logits),
+``classes.csv`` (vpcframe/serving/classes.py) and ``model.json`` (``image_size`` S, mean/std,
+resize rule, ``top_k``, run id, versions). Loading needs torch, pandas, Pillow, MLflow and this
+module only: no Hydra, no config. ``predict`` takes a ``(B, H, W, 3)`` uint8 RGB array (other
+sizes resized to S×S, Pillow bilinear as the loaders) and returns vpcframe/serving/topk.py's
+table; param ``top_k``.
 """
 
 from __future__ import annotations
@@ -27,32 +21,28 @@ import mlflow.pyfunc
 import numpy as np
 import pandas as pd
 
-#: Artifact folder of the model in the run, and its folder in the job directory.
 MODEL_ARTIFACT = "model"
 NETWORK_FILE, CLASSES_FILE, META_FILE = "network.pt", "classes.csv", "model.json"
 DEFAULT_TOP_K = 5
 
 
 def resize_batch(images: Any, size: int) -> np.ndarray:
-    """``images`` (``(B, H, W, 3)`` or one ``(H, W, 3)`` uint8 array, or a list of such arrays)
-    as a ``(B, size, size, 3)`` uint8 array; other sizes resized (Pillow bilinear)."""
+    """``images`` (``(B, H, W, 3)`` or ``(H, W, 3)`` uint8, or a list of ``(H, W, 3)``) as a
+    ``(B, size, size, 3)`` uint8 array; ``ValueError`` naming the image otherwise."""
     from PIL import Image
 
     items = [images] if isinstance(images, np.ndarray) and images.ndim == 3 else list(images)
     out = np.empty((len(items), size, size, 3), dtype=np.uint8)
-    for i, image in enumerate(items):
-        a = np.asarray(image)
+    for i, a in enumerate(map(np.asarray, items)):
         if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] != 3:
-            raise ValueError(f"image {i}: expected an (H, W, 3) uint8 RGB array, "
-                             f"got {a.shape} {a.dtype}")
+            raise ValueError(f"image {i}: expected an (H, W, 3) uint8 RGB array, got {a.shape} {a.dtype}")
         if a.shape[:2] != (size, size):
-            a = np.asarray(Image.fromarray(np.ascontiguousarray(a)).resize(
-                (size, size), Image.Resampling.BILINEAR))
+            a = np.asarray(Image.fromarray(a).resize((size, size), Image.Resampling.BILINEAR))
         out[i] = a
     return out
 
 
-with warnings.catch_warnings():  # MLflow's hint to add type hints to predict: not wanted
+with warnings.catch_warnings():  # MLflow's hint to type predict's input: it takes an array
     warnings.simplefilter("ignore", UserWarning)
 
     class PlaceModel(mlflow.pyfunc.PythonModel):
@@ -73,8 +63,7 @@ with warnings.catch_warnings():  # MLflow's hint to add type hints to predict: n
             out = [np.empty((0, len(self.classes)), np.float32)]
             with torch.inference_mode():
                 for start in range(0, len(batch), batch_size):
-                    chunk = torch.from_numpy(batch[start:start + batch_size])
-                    out.append(self.network(chunk).float().numpy())
+                    out.append(self.network(torch.from_numpy(batch[start:start + batch_size])).numpy())
             return np.concatenate(out)
 
         def predict(self, context, model_input, params: dict[str, Any] | None = None) -> pd.DataFrame:
@@ -85,18 +74,14 @@ with warnings.catch_warnings():  # MLflow's hint to add type hints to predict: n
 
 
 def trace_network(model, example: np.ndarray):
-    """TorchScript of ``model`` (a ``PlaceClassifier``, moved to the CPU and left in eval mode),
-    traced on the ``(B, S, S, 3)`` uint8 ``example``: its eval-mode forward (the extractor's
-    preprocessing, the backbone, the head), outside Lightning (no Trainer needed)."""
+    """TorchScript of ``model`` (a ``PlaceClassifier``, moved to the CPU, left in eval mode)
+    traced on the uint8 ``example``, outside Lightning (tracing it whole asks for its Trainer)."""
     import torch
 
     class Forward(torch.nn.Module):
-        """``model``'s forward; its parameters registered here, the LightningModule itself
-        not (tracing it whole asks for its Trainer)."""
-
         def __init__(self) -> None:
             super().__init__()
-            self.backbone, self.head = model.backbone, model.head
+            self.backbone, self.head = model.backbone, model.head  # the parameters
 
         def forward(self, images: torch.Tensor) -> torch.Tensor:
             return model(images)
@@ -110,14 +95,12 @@ def trace_network(model, example: np.ndarray):
 
 def save_place_model(path: Path, network, classes: pd.DataFrame, meta: dict[str, Any],
                      example: np.ndarray) -> Path:
-    """Write the model folder at ``path`` (must not exist): ``network`` (TorchScript),
-    ``classes``, ``meta`` (``image_size`` at least), the ``(b, S, S, 3)`` uint8 input example
-    and a signature (uint8 tensor ``(-1, -1, -1, 3)`` in, the top-k table out, param ``top_k``)."""
+    """Write the model folder ``path`` (must not exist) with the ``(b, S, S, 3)`` uint8 input
+    example and a signature (uint8 tensor ``(-1, -1, -1, 3)`` in, the top-k table out)."""
     import tempfile
 
-    import mlflow
     import torch
-    from mlflow.models import ModelSignature
+    from mlflow.models import ModelSignature, infer_signature
     from mlflow.types import ParamSchema, ParamSpec, Schema, TensorSpec
 
     from vpcframe import __version__
@@ -126,20 +109,18 @@ def save_place_model(path: Path, network, classes: pd.DataFrame, meta: dict[str,
     top_k = int(meta.setdefault("top_k", DEFAULT_TOP_K))
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")  # torch.jit's deprecation, MLflow's integer-column hint
-        files = {"network": Path(tmp) / NETWORK_FILE, "classes": Path(tmp) / CLASSES_FILE,
-                 "meta": Path(tmp) / META_FILE}
+        files = {key: Path(tmp) / name for key, name in
+                 (("network", NETWORK_FILE), ("classes", CLASSES_FILE), ("meta", META_FILE))}
         torch.jit.save(network, str(files["network"]))
         classes.to_csv(files["classes"], index=False)
         files["meta"].write_text(json.dumps(meta, indent=2, sort_keys=True))
-        dummy = np.zeros((1, len(classes)), np.float32)
-        signature = ModelSignature(
-            inputs=Schema([TensorSpec(np.dtype(np.uint8), (-1, -1, -1, 3))]),
-            outputs=mlflow.models.infer_signature(topk_frame(dummy, classes, top_k)).inputs,
-            params=ParamSchema([ParamSpec("top_k", "long", top_k)]))
+        outputs = infer_signature(topk_frame(np.zeros((1, len(classes))), classes, top_k)).inputs
+        signature = ModelSignature(inputs=Schema([TensorSpec(np.dtype(np.uint8), (-1, -1, -1, 3))]),
+                                   outputs=outputs,
+                                   params=ParamSchema([ParamSpec("top_k", "long", top_k)]))
         mlflow.pyfunc.save_model(
-            str(path), python_model=PlaceModel(),
-            artifacts={k: str(v) for k, v in files.items()}, signature=signature,
-            input_example=(np.ascontiguousarray(example), {"top_k": top_k}),
+            str(path), python_model=PlaceModel(), artifacts={k: str(v) for k, v in files.items()},
+            signature=signature, input_example=(np.ascontiguousarray(example), {"top_k": top_k}),
             # Given, not inferred: inferring loads the model in a subprocess (seconds).
             pip_requirements=[f"vpcframe=={__version__}", f"torch=={version('torch')}",
                               f"mlflow=={mlflow.__version__}", "pandas", "pillow"])

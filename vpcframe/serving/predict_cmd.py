@@ -29,6 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=None,
                         help="output file (default predictions.csv, or model.onnx with --export)")
     parser.add_argument("--batch-size", type=int, default=64)
+    parser.add_argument("--rotate-cw", type=int, default=0, choices=[0, 90, 180, 270],
+                        help="rotate images clockwise to upright first, as dataset.rotate_cw does")
     parser.add_argument("--export", choices=["onnx"], default=None,
                         help="write the network in this format instead of predicting")
     parser.add_argument("--tracking-uri", default=None, help="for runs:/ and models:/ (default: "
@@ -71,7 +73,7 @@ def image_files(inputs: list[Path]) -> list[Path]:
     return files
 
 
-def predict_files(model, files: list[Path], top_k: int, batch_size: int):
+def predict_files(model, files: list[Path], top_k: int, batch_size: int, rotate_cw: int = 0):
     """``(table, number skipped)`` for ``files`` with the loaded pyfunc ``model``; images are
     decoded and resized as the loaders do, a bad one reported on stderr and left out."""
     import pandas as pd
@@ -80,7 +82,7 @@ def predict_files(model, files: list[Path], top_k: int, batch_size: int):
     from vpcframe.data.errors import BadImageError
     from vpcframe.data.image_io import ImageTransform, load_transformed
 
-    transform = ImageTransform(int(model.unwrap_python_model().meta["image_size"]))
+    transform = ImageTransform(int(model.unwrap_python_model().meta["image_size"]), rotate_cw)
     frames, names, batch, skipped = [], [], [], 0
     for i, path in enumerate(tqdm(files, desc="predict", unit="img")):
         try:
@@ -114,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
 
         print(f"wrote {export_onnx(model.unwrap_python_model(), args.out or Path('model.onnx'))}")
         return 0
-    table, skipped = predict_files(model, files, args.top_k, args.batch_size)
+    table, skipped = predict_files(model, files, args.top_k, args.batch_size, args.rotate_cw)
     out = args.out or Path("predictions.csv")
     table.to_csv(out, index=False)
     print(f"wrote {len(table)} predictions to {out}"

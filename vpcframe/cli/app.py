@@ -18,14 +18,15 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from vpcframe.cli import interpreter, outcome, signals
-from vpcframe.config.check import check_argv
 from vpcframe.config.digest import config_hash
+from vpcframe.config.plugin_overrides import apply_plugin_switches, check_argv
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking import names
 from vpcframe.tracking.objective import parse_objective
-from vpcframe.tracking.params import flatten_config, job_run_name
+from vpcframe.tracking.params import job_run_name
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
+from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
 
 log = logging.getLogger("vpcframe")
 
@@ -41,6 +42,7 @@ def run_job(cfg: DictConfig) -> float | None:
     # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
     with interpreter.long_lived_imports():
         from vpcframe.pipeline import build_parts, run_experiment
+        from vpcframe.tracking import offline
         from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
         from vpcframe.tracking.experiment import record_experiment
         from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
@@ -56,7 +58,8 @@ def run_job(cfg: DictConfig) -> float | None:
     redactor.rewrite_file(job_dir.parent / "multirun.yaml")  # a sweep's copy of the overrides
     resolved = OmegaConf.to_container(cfg, resolve=True)
     try:
-        objective = parse_objective(cfg.tracking.objective)
+        objective = parse_objective(cfg.tracking.objective, cfg.metrics)  # direction: #24
+        offline.apply_server_timeout(cfg.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
         parts = build_parts(cfg)  # every parameter checked before the run exists
         digest = config_hash(resolved)
         if cfg.tracking.skip_completed:
@@ -69,12 +72,14 @@ def run_job(cfg: DictConfig) -> float | None:
             run = start_job_run(
                 tracking_uri=str(cfg.tracking.uri),
                 experiment=str(cfg.tracking.experiment),
-                run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
+                # redacted: a name may pull a secret in (${oc.env:MLFLOW_TRACKING_PASSWORD})
+                run_name=redactor(cfg.tracking.run_name or job_run_name(resolved, hydra_cfg)),
                 tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
                       CONFIG_HASH_TAG: digest},
                 parent_run_id=parent_run_id_from_env(),
                 artifact_location=cfg.tracking.artifact_location,
             )
+            offline.guard(run, job_dir)  # reliab-b #27.3: a lost server → journal, one line
     except Exception as exc:
         outcome.mark_job_dir(job_dir, exc, redactor)
         if outcome.is_user_error(exc):
@@ -85,7 +90,8 @@ def run_job(cfg: DictConfig) -> float | None:
         # leaves it (JobRun); the job folder's marker and error.txt come first (outcome).
         with run, outcome.recorded(run, job_dir, redactor):
             resume_from = checkpoints.register_job(resolved, cfg, run)
-            run.log_params(redactor.mapping(flatten_config(resolved)))
+            run.log_params(redactor.mapping(job_params(resolved)))  # #21: what a reader needs
+            run.set_tags(redactor.mapping(job_tags(resolved, parent_tags(run))))
             run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
             result = run_experiment(parts, job_dir, run)
             record_experiment(result, run, parts.plots, cfg.tracking)
@@ -136,6 +142,7 @@ def main() -> None:
 
         sys.exit(new_plugin_main(sys.argv[2:]))
     install_redaction(secrets_of_command_line(sys.argv[1:], os.environ))
+    apply_plugin_switches(sys.argv[1:])  # plugins.disable=[...] before any plugin is listed
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)

@@ -3,8 +3,9 @@
 Examples::
 
     vpcframe-report                                  # every finished run of experiment vpcframe
-    vpcframe-report --parent-run 3f2c...             # the runs of one sweep, logged to it
+    vpcframe-report --parent-run 3f2c... --log       # the runs of one sweep, logged to it
     vpcframe-report --group-by strategy --out results/table1
+    vpcframe-report paths.outputs=/data/runs         # the store of `vpcframe paths.outputs=...`
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 from vpcframe.report.build import ReportOptions, build_report
 from vpcframe.report.columns import GROUP_KEYS
 from vpcframe.report.runs import ReportError
+from vpcframe.tracking.run_location import run_location
 
 
 def _comma_list(text: str) -> list[str]:
@@ -32,9 +34,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--tracking-uri", default=None,
-        help="MLflow tracking URI (default: $MLFLOW_TRACKING_URI, else "
-             "sqlite:///<cwd>/outputs/mlflow.db)",
+        help="MLflow tracking URI (default: the one a `vpcframe` run with the same overrides "
+             "uses: $MLFLOW_TRACKING_URI, else <paths.outputs>/mlflow.db)",
     )
+    # plugins team (#24): the store is found as a run finds it (vpcframe/tracking/run_location.py).
+    parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                        help="paths.outputs=..., tracking.uri=..., tracking.experiment=...: "
+                             "the run overrides that place the store, resolved as vpcframe does")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--experiment", default="vpcframe",
                         help="experiment name (default: %(default)s)")
@@ -55,8 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="first score the runs again from their predictions.csv and "
                              "test_logits.npy with these metric plugins (comma-separated "
                              "entry-point names) and log the values to them")
-    parser.add_argument("--no-log", action="store_true",
-                        help="do not log the files to the sweep's parent run")
+    logging = parser.add_mutually_exclusive_group()
+    logging.add_argument("--log", dest="log", action="store_true", default=True,
+                         help="log the files to the sweep's parent run under report/, Table 1 "
+                              "as its description and <group>/<metric>_mean|_std|_n metrics "
+                              "(the default)")
+    logging.add_argument("--no-log", dest="log", action="store_false",
+                         help="do not log anything to the sweep's parent run")
     return parser
 
 
@@ -64,10 +75,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        # Without overrides the default below is already the run's (cwd/outputs, $MLFLOW_...).
+        where = run_location(args.overrides) if args.overrides else None
+        experiment = where.experiment if where and any(
+            o.startswith("tracking.experiment=") for o in args.overrides) else args.experiment
+        out = args.out or (where.outputs / "report" / (args.parent_run or experiment)
+                           if where else None)
         options = ReportOptions(
-            tracking_uri=args.tracking_uri, experiment=args.experiment,
-            parent_run=args.parent_run, group_by=args.group_by, out_dir=args.out,
-            plots=not args.no_plots, log_to_parent=not args.no_log,
+            tracking_uri=args.tracking_uri or (where.tracking_uri if where else None),
+            experiment=experiment,
+            parent_run=args.parent_run, group_by=args.group_by, out_dir=out,
+            plots=not args.no_plots, log_to_parent=args.log,
         )
     except ValueError as exc:
         parser.error(str(exc).replace("group_by", "--group-by", 1))
@@ -76,8 +94,8 @@ def main(argv: list[str] | None = None) -> int:
             from vpcframe.report.runs import default_tracking_uri
             from vpcframe.serving.recompute import recompute_runs
 
-            recompute_runs(args.tracking_uri or default_tracking_uri(), args.experiment,
-                           args.parent_run, args.recompute)
+            recompute_runs(options.tracking_uri or default_tracking_uri(), options.experiment,
+                           options.parent_run, args.recompute)
         report = build_report(options)
     except ReportError as exc:
         print(f"vpcframe-report: error: {exc}", file=sys.stderr)
@@ -88,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {len(report.files)} files to {folder}: "
           + ", ".join(path.name for path in report.files))
     if report.logged_to_run:
-        print(f"logged them to run {report.logged_to_run} under report/")
+        print(f"logged them to run {report.logged_to_run} under report/, with Table 1 as its "
+              "description and the headline metrics per group")
     return 0
 
 

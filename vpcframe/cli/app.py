@@ -96,7 +96,7 @@ def run_job(cfg: DictConfig) -> float | None:
             run.set_tags(redactor.mapping(job_tags(resolved, parent_tags(run))))
             run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
             result = run_experiment(parts, job_dir, run)
-            record_experiment(result, run, parts.plots)
+            record_experiment(result, run, parts.plots, cfg.tracking)
             if resume_from:
                 log.info("resumed the fit of MLflow run %s", resume_from)
     except BaseException as caught:

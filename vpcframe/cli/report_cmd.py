@@ -57,6 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help="output folder (default: outputs/report/<experiment or parent run>)")
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
+    parser.add_argument("--recompute", type=_comma_list, default=[], metavar="METRICS",
+                        help="first score the runs again from their predictions.csv and "
+                             "test_logits.npy with these metric plugins (comma-separated "
+                             "entry-point names) and log the values to them")
     logging = parser.add_mutually_exclusive_group()
     logging.add_argument("--log", dest="log", action="store_true", default=True,
                          help="log the files to the sweep's parent run under report/, Table 1 "
@@ -86,6 +90,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc).replace("group_by", "--group-by", 1))
     try:
+        if args.recompute:  # issue #22: vpcframe/serving/recompute.py
+            from vpcframe.report.runs import default_tracking_uri
+            from vpcframe.serving.recompute import recompute_runs
+
+            recompute_runs(options.tracking_uri or default_tracking_uri(), options.experiment,
+                           options.parent_run, args.recompute)
         report = build_report(options)
     except ReportError as exc:
         print(f"vpcframe-report: error: {exc}", file=sys.stderr)

@@ -1,0 +1,1 @@
+"""A run's classifier as a model: pyfunc model, predictions, ``vpcframe-predict`` (docs/PREDICT.md)."""

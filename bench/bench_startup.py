@@ -40,7 +40,7 @@ def on_gc(phase, info):
 gc.callbacks.append(on_gc)
 t0 = time.perf_counter()
 def job_imports():
-    import vpcframe.pipeline, vpcframe.tracking.completed, vpcframe.tracking.experiment
+    import vpcframe.pipeline, vpcframe.tracking.completed, vpcframe.tracking.recorder
     import vpcframe.tracking.mlflow_run, vpcframe.training.checkpoints
 if sys.argv[1] == "policy":
     from vpcframe.cli import interpreter

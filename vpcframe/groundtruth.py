@@ -20,12 +20,13 @@ yet certain (every neighbour returned failed the heading test, or a tie may lie 
 
 from __future__ import annotations
 
-import numpy as np
-from scipy.spatial import cKDTree
+from typing import Any
 
-from vpcframe.config.schema import check_gt_bounds
+import numpy as np
+
 from vpcframe.geometry import heading_difference_deg
 from vpcframe.types import Poses
+from vpcframe.validation import check_real
 
 #: A candidate's heading difference may exceed ``max_heading_deg`` by this much (degrees).
 HEADING_TOLERANCE_DEG = 1e-9
@@ -39,6 +40,17 @@ _DIST_SLACK = 1e-9
 _K_START = 8
 #: Upper bound on the number of heading bins (a tiny max_heading_deg needs no more).
 _MAX_BINS = 720
+
+
+def check_gt_bounds(max_heading_deg: Any, max_distance_m: Any) -> tuple[float, float]:
+    """The ground-truth bounds as floats: ``max_heading_deg`` in [0, 180] (a heading difference
+    is folded into [0°, 180°], docs/METHOD.md section 2), ``max_distance_m`` > 0 metres.
+
+    The one rule for both bounds, used by :func:`match_to_training` and by the ``gt`` config
+    section (``vpcframe/config/schema.py``). Raises ``ValueError`` naming ``gt.<key>``.
+    """
+    return (check_real("gt.max_heading_deg", max_heading_deg, 0.0, 180.0),
+            check_real("gt.max_distance_m", max_distance_m, 0.0, low_open=True))
 
 
 def _check(poses: Poses, name: str) -> None:
@@ -71,7 +83,7 @@ def match_to_training(
 
     Raises:
         ValueError: a bound is out of range (the rule of ``gt.*``,
-            :func:`vpcframe.config.schema.check_gt_bounds`), or a pose is not finite.
+            :func:`check_gt_bounds`), or a pose is not finite.
     """
     max_heading_deg, max_distance_m = check_gt_bounds(max_heading_deg, max_distance_m)
     _check(train, "train")
@@ -121,6 +133,8 @@ def _match_group(
 ) -> np.ndarray:
     """The rule's answer for test images ``queries`` among training images ``members``
     (which include every candidate of every query); the bounds already include tolerances."""
+    from scipy.spatial import cKDTree  # composing a config (gt's rule) needs no scipy
+
     tree = cKDTree(train.xy[members])
     bound = max_dist * (1 + _DIST_SLACK) + _DIST_SLACK  # never cuts off a point at max_dist
     result = np.full(len(queries), -1, dtype=np.int64)

@@ -1,146 +1,40 @@
 """The experiment, in the order of the method: load the sessions → appearance features →
 partition → ground truth → fine-tune → evaluate (:func:`run_experiment`), returning an
-:class:`ExperimentResult`. Each stage is a function of :mod:`vpcframe.stages` (partition ...
-evaluate run once per discovery round, :func:`vpcframe.discovery.run_rounds`).
+:class:`~vpcframe.stages.results.ExperimentResult`. Each stage is a function of
+:mod:`vpcframe.stages`; partition ... evaluate run once per discovery round
+(:func:`run_rounds`, docs/discovery.md).
 
-What the finished experiment leaves in its job folder and its MLflow run (``metrics.json``,
-``per_class.csv``, plots) is written afterwards from that result, by
-:func:`vpcframe.tracking.experiment.record_experiment`; what reaches the run while it goes
-is listed in :func:`run_experiment`."""
+Everything the run records goes through one :class:`~vpcframe.tracking.recorder.RunRecorder`:
+the pipeline tells it what happens as it happens; the caller hands it the finished result
+(:meth:`~vpcframe.tracking.recorder.RunRecorder.finished`).
+"""
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import pytorch_lightning as pl
-from omegaconf import DictConfig, OmegaConf
 
-from vpcframe.config.schema import (
-    DataConfig,
-    DiscoveryConfig,
-    GroundTruthConfig,
-    ModelConfig,
-    PathsConfig,
-    PlotsConfig,
-    TrainerConfig,
-)
-from vpcframe.discovery import RoundInputs, RoundResult, run_rounds, validate_discovery_config
-from vpcframe.discovery.tracking import RoundTracker, partition_metrics
-from vpcframe.plugins.contracts import Dataset, EvalContext, Extractor, Metric, Strategy
-from vpcframe.plugins.registry import PluginRegistry, get_registry
-from vpcframe.stages.finetune import apply_num_threads
-from vpcframe.stages.labelling import match_test_images
+from vpcframe.config.run import RunConfig
+from vpcframe.discovery.descriptors import backbone_state, checkpoint_descriptors
+from vpcframe.plugins.contracts import EvalContext
+from vpcframe.stages.evaluate import predict_test_logits, score
+from vpcframe.stages.finetune import apply_num_threads, build_classifier, fine_tune, make_datamodule
+from vpcframe.stages.labelling import label_test_images, match_test_images
+from vpcframe.stages.partition import partition_training
+from vpcframe.stages.results import ExperimentResult, RoundResult
 from vpcframe.stages.sessions import load_sessions
-from vpcframe.tracking.mlflow_run import JobRun
-from vpcframe.tracking.progress import StageClock
-from vpcframe.types import Session
+from vpcframe.tracking import names
+from vpcframe.tracking.recorder import RunRecorder, partition_metrics
+from vpcframe.tracking.stage_clock import StageClock
+from vpcframe.training.checkpoints import JobCheckpoints
+from vpcframe.training.module import PlaceClassifier
+from vpcframe.types import Session, SessionPair
 
 log = logging.getLogger(__name__)
-
-
-@dataclass
-class ExperimentParts:
-    """The validated pieces of one run, built before anything expensive happens."""
-
-    dataset: Dataset
-    strategy: Strategy
-    extractor: Extractor
-    metrics: dict[str, Metric]
-    gt: GroundTruthConfig
-    data: DataConfig
-    model: ModelConfig
-    trainer: TrainerConfig
-    discovery: DiscoveryConfig
-    #: The run's ``seed``: Lightning (and its workers), the partition, the plots' samples.
-    seed: int
-    #: ``paths.*`` (resolved): ``paths.cache`` holds the worlds, images and features.
-    paths: PathsConfig
-    #: ``plots.*``: whether the run draws its plots, and the gallery's size.
-    plots: PlotsConfig
-
-
-def _section(cfg: DictConfig, key: str, cls: type) -> Any:
-    """``cfg.<key>`` as a ``cls`` instance: ``to_object`` calls the constructor with the merged
-    values, so the dataclass's ``__post_init__`` checks the final config (ValueError naming the
-    key). The node is resolved first: its interpolations may point outside it (``paths.cache``
-    is ``${paths.outputs}/cache``)."""
-    node = cfg.get(key)
-    values = OmegaConf.to_container(node, resolve=True) if node is not None else {}
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), values))
-
-
-def build_parts(cfg: DictConfig, registry: PluginRegistry | None = None) -> ExperimentParts:
-    """Construct every plugin and config section from ``cfg``; each config dataclass validates
-    itself on construction. Raises ``ValueError`` naming the bad key, or a plugin error, before
-    any work."""
-    registry = registry or get_registry()
-    if not cfg.metrics:
-        raise ValueError("metrics: select at least one metric plugin, e.g. metrics=[sr,loss]")
-    parts = ExperimentParts(
-        dataset=registry.create("dataset", cfg.dataset),
-        strategy=registry.create("strategy", cfg.strategy),
-        extractor=registry.create("extractor", cfg.extractor),
-        metrics={key: registry.create("metric", node) for key, node in cfg.metrics.items()},
-        gt=_section(cfg, "gt", GroundTruthConfig),
-        data=_section(cfg, "data", DataConfig),
-        model=_section(cfg, "model", ModelConfig),
-        trainer=_section(cfg, "trainer", TrainerConfig),
-        discovery=_section(cfg, "discovery", DiscoveryConfig),
-        seed=int(cfg.seed),
-        paths=_section(cfg, "paths", PathsConfig),
-        plots=_section(cfg, "plots", PlotsConfig),
-    )
-    validate_discovery_config(parts.discovery, parts.strategy)
-    parts.extractor.ensure_weights()  # a missing weights file fails here, not mid-run
-    return parts
-
-
-@dataclass
-class ExperimentResult:
-    """What one experiment produced (:func:`run_experiment`).
-
-    Attributes:
-        metrics: the final round's ``test/<key>`` (metric plugins) and ``partition/<key>``
-            values: the printed results table, ``metrics.json``, the sweeper's objective.
-        rounds: every round, in order (one for ``discovery.rounds=1``); the last is the result.
-        history: one row per round (``round``, ``partition/*``, ``discovery/*``, ``test/*``),
-            the rows of ``discovery.csv``.
-        data_info: the ``data/*`` values: ``data/train_images``, ``data/test_images`` and each
-            session's numeric ``info`` as ``data/<role>_<key>``.
-        train: the training session (``N`` images); test: the test session (``M`` images).
-        features: ``(N, D)`` float32 appearance descriptors round 1 partitioned with, or
-            ``None`` for a strategy that needs none.
-        job_dir: the job's output folder.
-        seed: the run's seed (``ExperimentParts.seed``).
-        title: the strategy's name (title of the plots).
-        started: ``time.perf_counter()`` when the run started (the progress clock's zero).
-    """
-
-    metrics: dict[str, float]
-    rounds: list[RoundResult]
-    history: list[dict[str, float]]
-    data_info: dict[str, float]
-    train: Session
-    test: Session
-    features: np.ndarray | None
-    job_dir: Path
-    seed: int
-    title: str
-    started: float
-
-    @property
-    def final(self) -> RoundResult:
-        """The last round (the experiment's result)."""
-        return self.rounds[-1]
-
-    @property
-    def ctx(self) -> EvalContext:
-        """The final round's evaluation context (logits, ground truth, class geometry)."""
-        return self.final.ctx
 
 
 def format_metrics(metrics: dict[str, float]) -> str:
@@ -150,85 +44,157 @@ def format_metrics(metrics: dict[str, float]) -> str:
     return "\n".join(["results:", *lines])
 
 
-def run_experiment(parts: ExperimentParts, job_dir: Path,
-                   run: JobRun | None = None) -> ExperimentResult:
-    """Run one experiment; return its :class:`ExperimentResult` (and print its results table).
+def run_experiment(run: RunConfig, recorder: RunRecorder,
+                   checkpoints: JobCheckpoints | None = None) -> ExperimentResult:
+    """Run one experiment; return its result (and print its results table).
 
-    Logs the run's progress (``[1/7] load sessions`` ... ``[6/7] evaluate``). Writes into
-    ``job_dir`` what the stages leave as they go: the checkpoints, ``partition.csv`` (and
-    ``rounds/<r>/``), the partition map with ``parts.plots.enabled``. With ``run``, the records
-    that belong to the time they happen reach it as they happen, through callbacks: the
-    ``data/*`` values once the sessions are loaded, each round's ``partition/*`` and
-    ``test/*`` values and partition (:class:`vpcframe.discovery.tracking.RoundTracker`), the
-    Lightning ``train/`` and ``val/`` curves. Nothing else is logged: the records of the
-    finished run are :func:`vpcframe.tracking.experiment.record_experiment`'s.
+    Logs the run's progress (``[1/7] load sessions`` ... ``[6/7] evaluate``). ``recorder``
+    (its job folder, its MLflow run) receives each record as it happens: the ``data/*`` values
+    once the sessions are loaded, each round's partition and scores; the Lightning ``train/``
+    and ``val/`` curves go to the recorder's run. ``checkpoints``: the job's resume checkpoints
+    (``None``: none are written and the fit starts from scratch).
     """
-    job_dir = Path(job_dir)
-    cache_dir = Path(parts.paths.cache).expanduser().resolve()
-    pl.seed_everything(parts.seed, workers=True, verbose=False)
-    apply_num_threads(parts.trainer)
+    pl.seed_everything(run.seed, workers=True, verbose=False)
+    apply_num_threads(run.config.trainer)
     clock = StageClock()
 
     clock.start("load sessions")
-    sessions = load_sessions(parts.dataset, parts.extractor.input_size, cache_dir)
+    sessions = load_sessions(run.dataset, run.extractor.input_size, run.cache_dir)
     train, test = sessions.train, sessions.test
-    parts.strategy.check_inputs(len(train))
+    run.strategy.check_inputs(len(train))
 
     clock.start("appearance features")
-    features = _appearance_features(parts, train, cache_dir)
+    features = _appearance_features(run, train)
 
-    title = parts.strategy.config.name
-    tracker = RoundTracker(parts.discovery.rounds, train, job_dir, run, parts.plots.enabled,
-                           title=title)
     info = _data_info(train, test)
-    tracker.sessions_loaded(info)
-    inputs = RoundInputs(
-        strategy=parts.strategy, extractor=parts.extractor, metrics=parts.metrics, train=train,
-        test=test, match=match_test_images(train.poses, test.poses, parts.gt), data=parts.data,
-        model=parts.model, trainer=parts.trainer, discovery=parts.discovery, seed=parts.seed,
-        cache_dir=cache_dir, job_dir=job_dir)
-    rounds = run_rounds(inputs, features, tracker, make_logger=lambda index: _logger(run),
-                        on_stage=clock.start)  # partition ... evaluate, once per round
+    recorder.sessions_loaded(train, info)
+    rounds = run_rounds(run, sessions, features, recorder, checkpoints, on_stage=clock.start)
 
     final = rounds[-1]
     result = ExperimentResult(
         metrics={**final.metrics, **partition_metrics(final.partition)}, rounds=rounds,
-        history=tracker.history, data_info=info, train=train, test=test, features=features,
-        job_dir=job_dir, seed=parts.seed, title=title, started=clock.t0)
+        history=recorder.history, data_info=info, train=train, test=test, features=features,
+        job_dir=recorder.job_dir, seed=run.seed, title=run.strategy.config.name,
+        started=clock.t0)
     print(format_metrics(result.metrics), flush=True)
     return result
 
 
-def _appearance_features(parts: ExperimentParts, train: Session,
-                         cache_dir: Path) -> np.ndarray | None:
+def run_rounds(run: RunConfig, sessions: SessionPair, features: np.ndarray | None,
+               recorder: RunRecorder, checkpoints: JobCheckpoints | None = None,
+               on_stage: Callable[[str, str], None] = lambda stage, note: None,
+               ) -> list[RoundResult]:
+    """Run ``discovery.rounds`` rounds of partition → ground truth → fine-tune → evaluate;
+    return them in order (the last is the result).
+
+    Args:
+        features: ``(N, D)`` descriptors for round 1 (``None`` if the strategy needs none);
+            round r >= 2 partitions with those of round r-1's checkpoint
+            (:mod:`vpcframe.discovery.descriptors`).
+        recorder: told of each partition (before training) and of each evaluated round; its
+            :meth:`~vpcframe.tracking.recorder.RunRecorder.round_dir` is each round's folder.
+        on_stage: called as each stage of a round starts, with the stage's name
+            (``partition``, ``ground truth``, ``fine-tune``, ``evaluate``) and a note naming the
+            round when there are several (``"round 2/3"``, else ``""``): the run's progress.
+
+    Each round's fine-tuning starts from torch's RNG seeded with ``seed``, so a round's result
+    does not depend on what drew random numbers before it (e.g. whether descriptors were
+    computed or read from the cache).
+    """
+    cfg, train, test = run.config, sessions.train, sessions.test
+    n_rounds = cfg.discovery.rounds
+    match = match_test_images(train.poses, test.poses, cfg.gt)  # independent of the partition
+    results: list[RoundResult] = []
+    for index in range(1, n_rounds + 1):
+        note = f"round {index}/{n_rounds}" if n_rounds > 1 else ""
+        on_stage("partition", note)
+        record = None
+        if index > 1:
+            previous = results[-1].fit.checkpoint
+            log.info("round %d/%d: descriptors from %s", index, n_rounds, previous)
+            features, record = checkpoint_descriptors(
+                run.extractor, _require(previous, index - 1), train, run.cache_dir,
+                batch_size=cfg.data.feature_batch_size, num_workers=cfg.data.num_workers)
+        partition = partition_training(run.strategy, train.poses, features, run.seed)
+        on_stage("ground truth", note)
+        truth = label_test_images(match, partition.labels)
+        log.info("round %d/%d: %d classes; ground truth: %d valid, %d invalid test images",
+                 index, n_rounds, partition.n_classes, truth.n_valid, truth.n_invalid)
+        recorder.partitioned(index, partition, truth, record)
+        if truth.n_valid == 0:
+            raise RuntimeError("no test image has a valid ground truth (check gt.max_distance_m "
+                               "and gt.max_heading_deg)")
+
+        on_stage("fine-tune", note)
+        pl.seed_everything(run.seed, workers=True, verbose=False)
+        datamodule = make_datamodule(train.images, partition.labels, test.images, truth.labels,
+                                     cfg.data, run.seed)
+        warm = results[-1].fit.checkpoint if index > 1 and cfg.discovery.warm_start else None
+        model = initial_classifier(run, partition.n_classes, warm)
+        fit = fine_tune(model, datamodule, cfg.trainer, recorder.round_dir(index),
+                        _logger(recorder), checkpoints)
+
+        on_stage("evaluate", note)
+        logits = predict_test_logits(fit.model, datamodule, cfg.trainer)
+        ctx = EvalContext(logits=logits, gt_labels=truth.labels,
+                          class_sizes=partition.class_sizes, train_xy=train.poses.xy,
+                          train_labels=partition.labels, test_xy=test.poses.xy)
+        result = RoundResult(index=index, partition=partition, truth=truth, fit=fit, ctx=ctx,
+                             metrics=score(run.metrics, ctx), descriptors=record)
+        recorder.evaluated(result)
+        results.append(result)
+    return results
+
+
+def initial_classifier(run: RunConfig, n_classes: int,
+                       warm_start: Path | None = None) -> PlaceClassifier:
+    """A new ``n_classes``-way classifier on the extractor's pretrained backbone, or on the
+    backbone saved in checkpoint ``warm_start`` (``discovery.warm_start``); the head is new."""
+    model = build_classifier(run.extractor, n_classes, run.config.model, run.config.data.augment)
+    if warm_start is not None:
+        model.backbone.load_state_dict(backbone_state(_require(warm_start, 0)))
+        log.info("warm start from the backbone of %s", warm_start)
+    return model
+
+
+def _require(checkpoint: Path | None, index: int) -> Path:
+    if checkpoint is None or not Path(checkpoint).exists():
+        where = f"round {index} left no checkpoint" if index else f"no checkpoint at {checkpoint}"
+        raise RuntimeError(f"{where} to take the backbone from")
+    return Path(checkpoint)
+
+
+def _appearance_features(run: RunConfig, train: Session) -> np.ndarray | None:
     """``(N, D)`` float32 descriptors of ``train`` (from the feature cache) if the strategy
     needs them, else ``None`` (and no network is built)."""
-    if not parts.strategy.needs_features:
+    if not run.strategy.needs_features:
         log.info("strategy %r needs no appearance features: none computed",
-                 parts.strategy.config.name)
+                 run.strategy.config.name)
         return None
     from vpcframe.features.cache import compute_descriptors
 
-    return compute_descriptors(parts.extractor, train, cache_dir,
-                               batch_size=parts.data.feature_batch_size,
-                               num_workers=parts.data.num_workers)
+    return compute_descriptors(run.extractor, train, run.cache_dir,
+                               batch_size=run.config.data.feature_batch_size,
+                               num_workers=run.config.data.num_workers)
 
 
 def _data_info(train: Session, test: Session) -> dict[str, float]:
     """The ``data/*`` values of :attr:`ExperimentResult.data_info`."""
-    info = {f"data/{role}_{k}": float(v) for role, s in (("train", train), ("test", test))
+    prefix = names.DATA_PREFIX
+    info = {f"{prefix}{role}_{k}": float(v) for role, s in (("train", train), ("test", test))
             for k, v in s.info.items() if isinstance(v, (int, float))}
-    info.update({"data/train_images": len(train), "data/test_images": len(test)})
+    info.update({f"{prefix}train_images": len(train), f"{prefix}test_images": len(test)})
     return info
 
 
-def _logger(run: JobRun | None):
-    """The Lightning logger writing ``train/``/``val/`` curves into the job's run."""
-    if run is None:
+def _logger(recorder: RunRecorder) -> Any:
+    """The Lightning logger writing ``train/``/``val/`` curves into the recorder's run."""
+    if recorder.run is None:
         return None
     from vpcframe.training.logger import SharedRunMLFlowLogger
 
-    return SharedRunMLFlowLogger(run.tracking_uri, run.run_id)
+    return SharedRunMLFlowLogger(recorder.run.tracking_uri, recorder.run.run_id)
 
 
-__all__ = ["ExperimentParts", "ExperimentResult", "build_parts", "run_experiment", "format_metrics"]
+__all__ = ["ExperimentResult", "RoundResult", "format_metrics", "initial_classifier",
+           "run_experiment", "run_rounds"]

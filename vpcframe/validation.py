@@ -93,3 +93,8 @@ def check_choice(key: str, value: Any, choices: Iterable[str]) -> str:
     if not isinstance(value, str) or value not in options:
         raise ValueError(f"{key} must be one of {', '.join(map(repr, options))}, got {value!r}")
     return value
+
+
+def check_val_fraction(value: Any) -> float:
+    """``data.val_fraction`` as a float in [0, 1) (the share of training images held out)."""
+    return check_real("data.val_fraction", value, 0.0, 1.0, high_open=True)

@@ -1,6 +1,6 @@
 """Every core config section checks itself on construction (``__post_init__``), with the
 command-line key in a one-line message, and a bad override of a composed config fails in
-``build_parts`` with that message before any data is generated or loaded."""
+``load_run`` with that message before any data is generated or loaded."""
 
 from __future__ import annotations
 
@@ -16,14 +16,18 @@ from vpcframe.config.schema import (
     DiscoveryConfig,
     GroundTruthConfig,
     ModelConfig,
+    PathsConfig,
+    PlotsConfig,
     RootConfig,
+    TrackingConfig,
     TrainerConfig,
 )
 from vpcframe.groundtruth import match_to_training
 from vpcframe.types import Poses
 
 SECTIONS = {"gt": GroundTruthConfig, "data": DataConfig, "model": ModelConfig,
-            "trainer": TrainerConfig, "discovery": DiscoveryConfig}
+            "trainer": TrainerConfig, "discovery": DiscoveryConfig, "plots": PlotsConfig,
+            "tracking": TrackingConfig, "paths": PathsConfig}
 
 # (section, field, bad value, the message's start after "<section>.<field> ")
 BAD = [
@@ -53,6 +57,10 @@ BAD = [
     ("trainer", "ckpt_path", "absent.ckpt", "must be 'auto' or an existing checkpoint file"),
     ("discovery", "rounds", 0, "must be an integer >= 1, got 0"),
     ("discovery", "warm_start", "yes", "must be true or false, got 'yes'"),
+    ("plots", "gallery_classes", 0, "must be an integer >= 1, got 0"),
+    ("tracking", "experiment", " ", "must be a non-empty string, got ' '"),
+    ("tracking", "skip_completed", "yes", "must be true or false, got 'yes'"),
+    ("paths", "outputs", " ", "must be a folder path, got ' '"),
 ]
 
 
@@ -78,7 +86,12 @@ def test_a_section_rejects_a_bad_value_on_construction(section, key, value, mess
     assert text.startswith(f"{section}.{key} {message}") and "\n" not in text
 
 
-@pytest.mark.parametrize("section, key, value, message", BAD[::3], ids=map(_id, BAD[::3]))
+#: Sections whose defaults interpolate other sections (``${paths.outputs}``): built alone they
+#: cannot resolve; the composed test below builds them in the whole config.
+_ALONE = [case for case in BAD[::3] if case[0] not in ("tracking", "paths")]
+
+
+@pytest.mark.parametrize("section, key, value, message", _ALONE, ids=map(_id, _ALONE))
 def test_the_check_runs_on_the_merged_values_when_hydra_builds_the_section(section, key, value,
                                                                           message):
     cls = SECTIONS[section]
@@ -104,8 +117,8 @@ def test_ground_truth_bounds_have_one_rule_for_the_config_and_the_matcher():
 def compose_parts():
     from hydra import compose, initialize_config_module
 
+    from vpcframe.config.run import load_run as build_parts
     from vpcframe.config.store import register_configs
-    from vpcframe.pipeline import build_parts
     from vpcframe.plugins.registry import get_registry
 
     register_configs(get_registry())
@@ -161,7 +174,7 @@ class _Recorder:
 def test_sections_and_plugin_configs_are_checked_once_with_the_final_values():
     """Hydra's ``OmegaConf.structured`` does not construct the dataclass; ``to_object`` does,
     once, with the merged values: the check never sees a default that was overridden."""
-    from vpcframe.pipeline import _section
+    from vpcframe.config.run import section as _section
     from vpcframe.plugins.contracts import Strategy
     from vpcframe.plugins.registry import to_plugin_config
 

@@ -1,9 +1,10 @@
-"""``run_experiment`` returns a typed result and records nothing of the finished run by itself;
-``record_experiment`` writes and logs the rest. Real configs composed, real plugins, real
-training steps, a real MLflow SQLite store read back."""
+"""``run_experiment`` returns a typed result and records, through its recorder, only what
+happens while it runs; the recorder's ``finished`` writes and logs the rest. Real configs
+composed, real plugins, real training steps, a real MLflow SQLite store read back."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -12,11 +13,13 @@ import pandas as pd
 import pytest
 from mlflow.tracking import MlflowClient
 
-from vpcframe.discovery.tracking import partition_metrics
-from vpcframe.pipeline import ExperimentParts, ExperimentResult, build_parts, format_metrics, run_experiment
+from vpcframe.config.run import RunConfig, load_run
+from vpcframe.pipeline import ExperimentResult, format_metrics, run_experiment
 from vpcframe.tracking import names
-from vpcframe.tracking.experiment import METRICS_FILE, record_experiment
 from vpcframe.tracking.mlflow_run import start_job_run
+from vpcframe.tracking.recorder import RunRecorder, partition_metrics
+
+METRICS_FILE = names.METRICS_ARTIFACT
 
 pytestmark = pytest.mark.slow
 
@@ -41,7 +44,7 @@ class CountingExtractor:
         return self.inner.build_descriptor_model()
 
 
-def compose_parts(overrides: list[str], outputs: Path, cache: Path) -> ExperimentParts:
+def compose_parts(overrides: list[str], outputs: Path, cache: Path) -> RunConfig:
     from hydra import compose, initialize_config_module
 
     from vpcframe.config.store import register_configs
@@ -51,18 +54,24 @@ def compose_parts(overrides: list[str], outputs: Path, cache: Path) -> Experimen
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
         cfg = compose(config_name="config", overrides=[
             *QUICK, *overrides, f"paths.outputs={outputs}", f"paths.cache={cache}"])
-    parts = build_parts(cfg)
-    parts.extractor = CountingExtractor(parts.extractor)
-    return parts
+    run = load_run(cfg)
+    return dataclasses.replace(run, extractor=CountingExtractor(run.extractor))
 
 
-def test_parts_carry_typed_seed_paths_and_plots(tmp_path):
+def test_the_run_object_carries_typed_seed_paths_and_plots_and_is_frozen(tmp_path):
     parts = compose_parts(["seed=3", "plots.enabled=false"], tmp_path / "out", tmp_path / "cache")
     assert parts.seed == 3
-    assert (parts.plots.enabled, parts.plots.gallery_classes) == (False, 4)
-    assert parts.paths.outputs == str(tmp_path / "out") and parts.paths.cache == str(tmp_path / "cache")
+    plots, paths = parts.config.plots, parts.config.paths
+    assert (plots.enabled, plots.gallery_classes) == (False, 4)
+    assert paths.outputs == str(tmp_path / "out") and paths.cache == str(tmp_path / "cache")
     default = compose_parts([f"paths.outputs={tmp_path / 'o2'}"], tmp_path / "o2", "${paths.outputs}/cache")
-    assert default.paths.cache == f"{tmp_path / 'o2'}/cache"  # the interpolation resolved
+    assert default.config.paths.cache == f"{tmp_path / 'o2'}/cache"  # the interpolation resolved
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        parts.strategy = None  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError, match="frozen"):
+        parts.config.trainer.max_epochs = 5
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        parts.config.seed = 5
 
 
 def test_without_a_run_the_result_is_typed_and_nothing_is_logged(tmp_path, shared_cache, capsys,
@@ -72,7 +81,8 @@ def test_without_a_run_the_result_is_typed_and_nothing_is_logged(tmp_path, share
     parts = compose_parts(["strategy=location", "plots.enabled=false"], outputs, shared_cache)
     job = outputs / "job"
     job.mkdir(parents=True)
-    result = run_experiment(parts, job)
+    recorder = RunRecorder.of(parts, job)
+    result = run_experiment(parts, recorder)
 
     assert isinstance(result, ExperimentResult)
     assert result.features is None and parts.extractor.builds == 0  # location needs no features
@@ -94,7 +104,7 @@ def test_without_a_run_the_result_is_typed_and_nothing_is_logged(tmp_path, share
     assert not (job / METRICS_FILE).exists() and not (job / names.PER_CLASS_ARTIFACT).exists()
     assert not list(tmp_path.rglob("*.db")) and not (tmp_path / "mlruns").exists()
 
-    written = record_experiment(result, None, parts.plots)
+    written = recorder.finished(result)
     assert written == [job / METRICS_FILE, job / names.PER_CLASS_ARTIFACT]
     assert json.loads((job / METRICS_FILE).read_text()) == pytest.approx(result.metrics)
     table = pd.read_csv(job / names.PER_CLASS_ARTIFACT)
@@ -110,8 +120,7 @@ def artifact_paths(client: MlflowClient, run_id: str, path: str | None = None) -
     return out
 
 
-def test_with_a_run_the_rounds_log_as_they_go_and_record_experiment_logs_the_rest(tmp_path,
-                                                                                   shared_cache):
+def test_with_a_run_the_rounds_log_as_they_go_and_finished_logs_the_rest(tmp_path, shared_cache):
     outputs = tmp_path / "outputs"
     parts = compose_parts(["strategy=location_appearance", "seed=1"], outputs, shared_cache)
     uri = f"sqlite:///{tmp_path}/mlflow.db"
@@ -119,7 +128,8 @@ def test_with_a_run_the_rounds_log_as_they_go_and_record_experiment_logs_the_res
     job.mkdir(parents=True)
     client = MlflowClient(uri)
     with start_job_run(uri, "pipeline", "r") as run:
-        result = run_experiment(parts, job, run)
+        recorder = RunRecorder.of(parts, job, run)
+        result = run_experiment(parts, recorder)
         assert parts.extractor.builds == 1  # location_appearance partitions with descriptors
         assert result.features.shape[0] == len(result.train) and result.features.dtype == np.float32
 
@@ -131,7 +141,7 @@ def test_with_a_run_the_rounds_log_as_they_go_and_record_experiment_logs_the_res
         assert any(k.startswith("train/") for k in logged) and any(k.startswith("val/") for k in logged)
         assert artifact_paths(client, run.run_id) == {names.PARTITION_ARTIFACT, names.PARTITION_MAP_ARTIFACT}
 
-        written = record_experiment(result, run, parts.plots)
+        written = recorder.finished(result)
     assert client.get_run(run.run_id).info.status == "FINISHED"
 
     pngs = {f"plots/{p.name}" for p in written if p.suffix == ".png"}
@@ -142,7 +152,7 @@ def test_with_a_run_the_rounds_log_as_they_go_and_record_experiment_logs_the_res
     local = Path(client.download_artifacts(run.run_id, METRICS_FILE, str(tmp_path / "dl")))
     recorded = json.loads(local.read_text())
     assert recorded == pytest.approx(result.metrics)
-    # record_experiment logs no metric: every value reached the run during the rounds.
+    # finished() logs no metric: every value reached the run during the rounds.
     assert set(client.get_run(run.run_id).data.metrics) == set(logged)
 
 
@@ -162,14 +172,15 @@ def test_a_k_above_the_number_of_images_fails_once_before_any_feature(tmp_path, 
         cfg = compose(config_name="config", overrides=[
             "extractor=colorhist", "strategy=location_appearance", "strategy.K=25",
             "strategy.n_appearance=2", f"paths.outputs={tmp_path}", "plots.enabled=false"])
-    parts = build_parts(cfg)
-    parts.dataset = PairDataset(SessionPair(straight_session("a", 20), straight_session("b", 5)))
-    parts.extractor = CountingExtractor(parts.extractor)
+    parts = load_run(cfg)
+    parts = dataclasses.replace(
+        parts, dataset=PairDataset(SessionPair(straight_session("a", 20), straight_session("b", 5))),
+        extractor=CountingExtractor(parts.extractor))
     checks = []
     rule = base.require_at_most_images
     monkeypatch.setattr(base, "require_at_most_images",
                         lambda *args: (checks.append(args), rule(*args)))
     with pytest.raises(ValueError) as info:
-        run_experiment(parts, tmp_path / "job")
+        run_experiment(parts, RunRecorder.of(parts, tmp_path / "job"))
     assert str(info.value) == "strategy.K must be <= the number of training images (20), got 25"
     assert parts.extractor.builds == 0 and checks == [("K", 25, 20)]

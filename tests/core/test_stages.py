@@ -69,11 +69,11 @@ def test_ground_truth_stage_labels_through_the_partition():
         GroundTruthConfig(max_heading_deg=200)
 
 
-def test_build_parts_fails_fast_on_missing_weights_and_bad_sections(tmp_path):
+def test_load_run_fails_fast_on_missing_weights_and_bad_sections(tmp_path):
     from hydra import compose, initialize_config_module
 
+    from vpcframe.config.run import load_run as build_parts
     from vpcframe.config.store import register_configs
-    from vpcframe.pipeline import build_parts
 
     register_configs(get_registry())
 

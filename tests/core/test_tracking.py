@@ -18,10 +18,10 @@ from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import (
     ARTIFACTS_DIRNAME,
     default_artifact_location,
-    ensure_experiment,
     start_job_run,
 )
 from vpcframe.tracking.params import MAX_PARAM_LENGTH, default_run_name, flatten_config
+from vpcframe.tracking.store import ensure_experiment
 
 
 def test_flatten_config_dotted_keys():
@@ -97,7 +97,7 @@ def test_configured_artifact_location_is_used_for_new_experiments_only(tmp_path,
     client = MlflowClient(uri)
     location = client.get_experiment(run.experiment_id).artifact_location
     assert location == (tmp_path / "my-artifacts").as_uri()
-    with caplog.at_level("INFO", logger="vpcframe.tracking.mlflow_run"):
+    with caplog.at_level("INFO", logger="vpcframe.tracking"):
         again = start_job_run(uri, "exp-conf", "b", artifact_location="other")
     again.end("FINISHED")
     assert client.get_experiment(again.experiment_id).artifact_location == location

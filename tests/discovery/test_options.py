@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
+from vpcframe.config.run import check_rounds as validate_discovery_config
 from vpcframe.config.schema import DiscoveryConfig
-from vpcframe.discovery import validate_discovery_config
 from vpcframe.plugins.registry import get_registry
 
 
@@ -30,11 +30,11 @@ def test_out_of_range_values_name_the_key(values, key):
         DiscoveryConfig(**values)
 
 
-def test_build_parts_checks_discovery_before_any_data(tmp_path):
+def test_load_run_checks_discovery_before_any_data(tmp_path):
     from hydra import compose, initialize_config_module
 
+    from vpcframe.config.run import load_run as build_parts
     from vpcframe.config.store import register_configs
-    from vpcframe.pipeline import build_parts
 
     register_configs(get_registry())
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
@@ -46,4 +46,4 @@ def test_build_parts_checks_discovery_before_any_data(tmp_path):
         build_parts(cfg)
     assert not any(tmp_path.iterdir())  # nothing was generated or loaded
     parts = build_parts(default)
-    assert (parts.discovery.rounds, parts.discovery.warm_start) == (1, False)
+    assert (parts.config.discovery.rounds, parts.config.discovery.warm_start) == (1, False)

@@ -29,7 +29,6 @@ class _Record(pl.Callback):
 
 @pytest.fixture
 def fit(tmp_path, monkeypatch):
-    monkeypatch.setattr(checkpoints, "_JOB", None)  # restored after the test
     rng = np.random.default_rng(0)
     images = rng.integers(0, 256, size=(80, 16, 16, 3), dtype=np.uint8)
     labels = rng.integers(0, 4, size=80).astype(np.int64)
@@ -38,12 +37,12 @@ def fit(tmp_path, monkeypatch):
         pl.seed_everything(0, verbose=False)
         cfg = TrainerConfig(max_epochs=1, enable_progress_bar=False, num_threads=1,
                             checkpoint_every_n_steps=every)
-        checkpoints.configure_job({"cfg": 1}, tmp_path / "outputs", None, resume, f"run-{tag}")
+        job = checkpoints.configure_job({"cfg": 1}, tmp_path / "outputs", None, resume, f"run-{tag}")
         seen: list = []
         real = checkpoints.fit_setup
 
-        def with_recorder(trainer_cfg):
-            setup = real(trainer_cfg)
+        def with_recorder(trainer_cfg, job):
+            setup = real(trainer_cfg, job)
             setup.callbacks.append(_Record(seen, stop_at))
             return setup
 
@@ -53,7 +52,7 @@ def fit(tmp_path, monkeypatch):
         model = build_classifier(ColorHistExtractor(ColorHistConfig(image_size=16)), 4,
                                  ModelConfig(), True)
         try:
-            result = fine_tune(model, dm, cfg, tmp_path / tag)
+            result = fine_tune(model, dm, cfg, tmp_path / tag, job=job)
         except SystemExit:  # Lightning's SIGTERMException
             return None, seen
         finally:

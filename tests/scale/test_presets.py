@@ -11,10 +11,11 @@ from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
 from vpcframe.config.digest import config_hash
+from vpcframe.config.objective import parse_objective
 from vpcframe.config.resolvers import sqlite_path
 from vpcframe.config.store import register_configs
-from vpcframe.tracking.completed import CONFIG_HASH_TAG, find_completed_run
-from vpcframe.tracking.objective import parse_objective
+from vpcframe.tracking.completed import find_completed_run
+from vpcframe.tracking.names import CONFIG_HASH_TAG
 from vpcframe.tracking.store import lock_path, prepare_store
 
 

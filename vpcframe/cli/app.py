@@ -8,23 +8,20 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sys
-from pathlib import Path
+from typing import Iterator
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from vpcframe.cli import interpreter, outcome, signals
 from vpcframe.config.check import check_argv
-from vpcframe.config.digest import config_hash
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
-from vpcframe.tracking import names
-from vpcframe.tracking.objective import parse_objective
-from vpcframe.tracking.params import flatten_config, job_run_name
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
 
 log = logging.getLogger("vpcframe")
@@ -36,69 +33,51 @@ def run_job(cfg: DictConfig) -> float | None:
     Returns the value of ``tracking.objective`` (default ``test/sr_top5``; always to maximise)
     for Hydra sweepers. With ``tracking.skip_completed`` a job whose config already has a
     FINISHED run returns that run's objective without running (``vpcframe.tracking.completed``).
-    How a failed or interrupted job ends is :mod:`vpcframe.cli.outcome`.
+    The sequence is :class:`vpcframe.tracking.job.Job`'s; how a failed or interrupted job ends
+    is :mod:`vpcframe.cli.outcome`.
     """
     # Imported here, not at the top: `vpcframe --help` / `--cfg job` never load torch or mlflow.
     with interpreter.long_lived_imports():
-        from vpcframe.pipeline import build_parts, run_experiment
-        from vpcframe.tracking.completed import CONFIG_HASH_TAG, completed_metrics
-        from vpcframe.tracking.experiment import record_experiment
-        from vpcframe.tracking.mlflow_run import parent_run_id_from_env, start_job_run
-        from vpcframe.training import checkpoints
+        from vpcframe.pipeline import run_experiment
+        from vpcframe.tracking.job import Job
 
     signals.install()
-    hydra_cfg = HydraConfig.get()
-    job_dir = Path(hydra_cfg.runtime.output_dir)
-    redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(cfg.tracking.uri))
-    install_redaction(redactor)
-    if hydra_cfg.output_subdir is not None:
-        redactor.rewrite_tree(job_dir / str(hydra_cfg.output_subdir))
-    redactor.rewrite_file(job_dir.parent / "multirun.yaml")  # a sweep's copy of the overrides
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    try:
-        objective = parse_objective(cfg.tracking.objective)
-        parts = build_parts(cfg)  # every parameter checked before the run exists
-        digest = config_hash(resolved)
-        if cfg.tracking.skip_completed:
-            done = completed_metrics(str(cfg.tracking.uri), str(cfg.tracking.experiment), digest)
-            if done is not None:
-                return objective.value(done)
-        overrides = redactor(" ".join(hydra_cfg.overrides.task))
-        (job_dir / names.CONFIG_ARTIFACT).write_text(redactor(OmegaConf.to_yaml(resolved)))
+    job = Job.from_hydra(cfg, HydraConfig.get())  # secrets redacted from here on
+    with _ended(job, running=False):
+        run = job.validate(cfg)  # the frozen run object: every parameter checked, before any work
+        done = job.completed_metrics()  # tracking.skip_completed: a FINISHED run answers
+        if done is not None:
+            return job.objective.value(done)
         with signals.deferred():
-            run = start_job_run(
-                tracking_uri=str(cfg.tracking.uri),
-                experiment=str(cfg.tracking.experiment),
-                run_name=cfg.tracking.run_name or job_run_name(resolved, hydra_cfg),
-                tags={names.OVERRIDES_TAG: overrides or "(none)", "vpcframe.output_dir": str(job_dir),
-                      CONFIG_HASH_TAG: digest},
-                parent_run_id=parent_run_id_from_env(),
-                artifact_location=cfg.tracking.artifact_location,
-            )
-    except Exception as exc:
-        outcome.mark_job_dir(job_dir, exc, redactor)
-        if outcome.is_user_error(exc):
-            raise _user_error(exc, redactor) from exc
-        raise
+            mlflow_run = job.start()
+    # Leaving the block ends the run FINISHED, or FAILED / KILLED by the exception that leaves
+    # it (JobRun); the job folder's marker and error.txt come first (outcome).
+    with _ended(job, running=True), mlflow_run, outcome.recorded(mlflow_run, job.dir, job.redactor):
+        recorder, checkpoints = job.begin(mlflow_run, stop_softly=signals.stop_softly)
+        result = run_experiment(run, recorder, checkpoints)
+        recorder.finished(result)
+    return job.objective.value(result.metrics)
+
+
+@contextlib.contextmanager
+def _ended(job, running: bool) -> Iterator[None]:
+    """How an exception leaves the job: before its run exists (``running=False``) the job
+    folder is marked here (inside the run, :func:`outcome.recorded` does); a user error
+    becomes one line (:func:`_user_error`); Lightning's SIGTERM exit becomes
+    :class:`~vpcframe.cli.signals.JobInterrupted`."""
     try:
-        # Leaving the block ends the run FINISHED, or FAILED / KILLED by the exception that
-        # leaves it (JobRun); the job folder's marker and error.txt come first (outcome).
-        with run, outcome.recorded(run, job_dir, redactor):
-            resume_from = checkpoints.register_job(resolved, cfg, run)
-            run.log_params(redactor.mapping(flatten_config(resolved)))
-            run.log_artifact(job_dir / names.CONFIG_ARTIFACT)
-            result = run_experiment(parts, job_dir, run)
-            record_experiment(result, run, parts.plots)
-            if resume_from:
-                log.info("resumed the fit of MLflow run %s", resume_from)
+        yield
     except BaseException as caught:
-        exc = outcome.as_interrupt(caught)
+        if not running and not isinstance(caught, Exception):
+            raise
+        exc = outcome.as_interrupt(caught) if running else caught
+        if not running:
+            outcome.mark_job_dir(job.dir, exc, job.redactor)
         if isinstance(exc, Exception) and outcome.is_user_error(exc):
-            raise _user_error(exc, redactor) from exc
+            raise _user_error(exc, job.redactor) from exc
         if exc is not caught:
             raise exc from caught
         raise
-    return objective.value(result.metrics)
 
 
 def _user_error(exc: BaseException, redactor) -> BaseException:

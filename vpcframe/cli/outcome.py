@@ -25,6 +25,7 @@ from hydra.errors import CompactHydraException
 
 from vpcframe.cli.signals import JobInterrupted
 from vpcframe.data.errors import DataError
+from vpcframe.tracking import names
 from vpcframe.tracking.reachability import TrackingUnreachableError
 
 INTERRUPTED_MARKER = "INTERRUPTED"
@@ -102,7 +103,7 @@ def record_failure(exc: BaseException, run, job_dir: Path,
     mark_job_dir(job_dir, exc, redact)
     if status == "FAILED" and run is not None:
         try:
-            run.log_text(redact(traceback.format_exc()), "error.txt")
+            run.log_text(redact(traceback.format_exc()), names.ERROR_ARTIFACT)
         except Exception:  # the store may be the thing that failed; the status still matters
             pass
     return status

@@ -11,11 +11,13 @@ import hashlib
 import json
 from typing import Any, Mapping
 
-#: Dotted keys left out of :func:`config_hash`: where outputs, caches and the tracking store
-#: live, whether to resume, and how often checkpoints are written or progress is shown. None of
-#: them changes a result.
-EXCLUDED_KEYS = ("paths", "tracking", "resume", "trainer.ckpt_path",
-                 "trainer.checkpoint_every_n_steps", "trainer.enable_progress_bar")
+from vpcframe.config.schema import result_neutral_keys
+
+#: Dotted keys left out of :func:`config_hash`: those the schema declares result-neutral
+#: (:func:`vpcframe.config.schema.neutral`: where outputs, caches and the tracking store live,
+#: whether to resume, checkpoint and progress settings, threads, workers, batch sizes of
+#: inference, plots). The report averages over the same keys.
+EXCLUDED_KEYS = result_neutral_keys()
 
 
 def _without(config: Mapping[str, Any], dotted: str) -> dict[str, Any]:

@@ -5,33 +5,99 @@ when the config is composed, before anything runs.
 Each section also checks its values on construction (``__post_init__``), with messages that name
 the command-line key (``"data.batch_size must be an integer >= 1, got 0"``). Hydra's node becomes
 the dataclass through ``OmegaConf.to_object``, which calls the constructor with the final, merged
-values (``vpcframe/pipeline.py`` ``build_parts``), so a bad override fails there, before any work.
+values (``vpcframe/config/run.py`` ``load_run``), so a bad override fails there, before any work.
+
+A key whose value changes no result (where outputs go, how fast a run goes, what it draws) is
+declared so once, as field metadata (:func:`neutral`): the config hash of ``skip_completed`` and
+``resume`` (``vpcframe/config/digest.py``) and the report's averaging (``vpcframe/report/table.py``)
+both read :func:`result_neutral_keys`. A new section is a dataclass here and a field of
+:class:`RootConfig` (docs/ARCHITECTURE.md, "Adding a config section").
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from vpcframe.validation import check_bool, check_choice, check_int, check_optional_int, check_real
+from vpcframe.config.objective import parse_objective
+from vpcframe.groundtruth import check_gt_bounds
+from vpcframe.validation import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_optional_int,
+    check_real,
+    check_val_fraction,
+)
 
 #: Values of ``model.optimizer`` and ``model.scheduler``.
 OPTIMIZERS = ("adamw", "adam", "sgd")
 SCHEDULERS = ("cosine", "step", "none")
+#: Field metadata key of a result-neutral key (:func:`neutral`).
+RESULT_NEUTRAL = "vpcframe.result_neutral"
+#: Largest ``seed`` (NumPy's seeds are 32-bit).
+MAX_SEED = 2**32 - 1
+
+
+class Section:
+    """Base of the config sections: mutable while Hydra and OmegaConf build it, frozen by
+    :meth:`freeze` once validated (the run object, ``vpcframe/config/run.py``). Hydra cannot
+    compose onto ``frozen=True`` dataclasses, hence a flag rather than the dataclass option."""
+
+    _frozen = False
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if self._frozen:
+            raise dataclasses.FrozenInstanceError(
+                f"cannot assign to field {name!r}: the run's config is validated and frozen")
+        object.__setattr__(self, name, value)
+
+    def freeze(self) -> None:
+        """Freeze this section and the sections it holds."""
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            if isinstance(value, Section):
+                value.freeze()
+        object.__setattr__(self, "_frozen", True)
+
+
+def neutral(default: Any = dataclasses.MISSING, **kwargs: Any) -> Any:
+    """A dataclass field whose value changes no result: left out of the config hash
+    (``skip_completed``, ``resume``) and averaged over by the report."""
+    return field(default=default, metadata={RESULT_NEUTRAL: True}, **kwargs)
+
+
+def result_neutral_keys(cls: type | None = None, prefix: str = "") -> tuple[str, ...]:
+    """The dotted keys of ``cls`` (default :class:`RootConfig`) declared with :func:`neutral`,
+    a whole section as its name (``"paths"``, ``"trainer.num_threads"``, ...)."""
+    keys: list[str] = []
+    for f in dataclasses.fields(cls or RootConfig):
+        if f.metadata.get(RESULT_NEUTRAL):
+            keys.append(prefix + f.name)
+        elif isinstance(f.default_factory, type) and dataclasses.is_dataclass(f.default_factory):
+            keys.extend(result_neutral_keys(f.default_factory, f"{prefix}{f.name}."))
+    return tuple(keys)
 
 
 @dataclass
-class PathsConfig:
+class PathsConfig(Section):
     """Where runs write. ``outputs`` is relative to the folder the command runs from."""
 
     outputs: str = "outputs"
     #: Shared, content-addressed caches (generated worlds, decoded images, features).
     cache: str = "${paths.outputs}/cache"
 
+    def __post_init__(self) -> None:
+        for key in ("outputs", "cache"):
+            value = getattr(self, key)
+            if not isinstance(value, str) or not value.strip():
+                raise ValueError(f"paths.{key} must be a folder path, got {value!r}")
+
 
 @dataclass
-class TrackingConfig:
+class TrackingConfig(Section):
     """MLflow tracking. ``uri`` defaults to ``$MLFLOW_TRACKING_URI`` when set, else a SQLite
     file ``mlflow.db`` under ``paths.outputs``."""
 
@@ -58,9 +124,20 @@ class TrackingConfig:
     #: ``--group-by`` keys of that report (mean ± std over the other runs, e.g. the seeds).
     report_group_by: List[str] = field(default_factory=lambda: ["strategy"])
 
+    def __post_init__(self) -> None:
+        """``report_group_by``'s keys are checked against the report's columns when a sweep
+        starts (``vpcframe/tracking/sweep.py``)."""
+        for key in ("uri", "experiment"):
+            value = getattr(self, key)
+            if not isinstance(value, str) or not value.strip():
+                raise ValueError(f"tracking.{key} must be a non-empty string, got {value!r}")
+        for key in ("skip_completed", "report_at_end"):
+            check_bool(f"tracking.{key}", getattr(self, key))
+        parse_objective(self.objective)
+
 
 @dataclass
-class GroundTruthConfig:
+class GroundTruthConfig(Section):
     """Ground truth of a test image (docs/METHOD.md, section 3): heading within
     ``max_heading_deg`` degrees, then the nearest training image, valid if within
     ``max_distance_m`` metres."""
@@ -72,30 +149,20 @@ class GroundTruthConfig:
         check_gt_bounds(self.max_heading_deg, self.max_distance_m)
 
 
-def check_gt_bounds(max_heading_deg: Any, max_distance_m: Any) -> tuple[float, float]:
-    """The ground-truth bounds as floats: ``max_heading_deg`` in [0, 180] (a heading difference
-    is folded into [0°, 180°], docs/METHOD.md section 2), ``max_distance_m`` > 0 metres.
-
-    The one rule for both bounds, used by :class:`GroundTruthConfig` and by
-    ``vpcframe/groundtruth.py`` ``match_to_training``. Raises ``ValueError`` naming ``gt.<key>``.
-    """
-    return (check_real("gt.max_heading_deg", max_heading_deg, 0.0, 180.0),
-            check_real("gt.max_distance_m", max_distance_m, 0.0, low_open=True))
-
 
 @dataclass
-class DataConfig:
+class DataConfig(Section):
     """How the labelled images are fed to Lightning."""
 
     batch_size: int = 32
-    eval_batch_size: int = 128
-    num_workers: int = 0
+    eval_batch_size: int = neutral(128)
+    num_workers: int = neutral(0)
     #: Share of the training images held out (seeded) for ``val/`` curves and checkpointing.
     val_fraction: float = 0.1
     #: Photometric + small-shift augmentation of training batches.
     augment: bool = True
     #: Batch size of appearance-feature extraction.
-    feature_batch_size: int = 64
+    feature_batch_size: int = neutral(64)
 
     def __post_init__(self) -> None:
         check_int("data.batch_size", self.batch_size, 1)
@@ -106,13 +173,9 @@ class DataConfig:
         check_bool("data.augment", self.augment)
 
 
-def check_val_fraction(value: Any) -> float:
-    """``data.val_fraction`` as a float in [0, 1) (the share of training images held out)."""
-    return check_real("data.val_fraction", value, 0.0, 1.0, high_open=True)
-
 
 @dataclass
-class ModelConfig:
+class ModelConfig(Section):
     """The classifier: the extractor's pretrained backbone plus a new K-way linear head."""
 
     optimizer: str = "adamw"  # adamw | adam | sgd
@@ -147,7 +210,7 @@ class ModelConfig:
 
 
 @dataclass
-class TrainerConfig:
+class TrainerConfig(Section):
     """Arguments of ``pytorch_lightning.Trainer`` (the ``trainer`` config group sets presets)."""
 
     #: ``cpu``, ``gpu``, ``auto``, ...; with ``devices``, ``strategy`` and ``precision``, passed
@@ -166,17 +229,17 @@ class TrainerConfig:
     log_every_n_steps: int = 10
     gradient_clip_val: Optional[float] = None
     deterministic: bool = False
-    enable_progress_bar: bool = True
+    enable_progress_bar: bool = neutral(True)
     #: CPU threads torch may use in this process (intra-op, ``torch.set_num_threads``) for the
     #: whole run: extraction, training, inference. ``None`` keeps torch's default (one per
     #: core). On a shared or busy machine fewer threads are often faster (BENCHMARKS.md).
-    num_threads: Optional[int] = None
+    num_threads: Optional[int] = neutral(None)
     #: Save a resume checkpoint every this many optimizer steps (``None``: only when ``fit``
     #: is interrupted). See ``vpcframe/training/checkpoints.py``.
-    checkpoint_every_n_steps: Optional[int] = None
+    checkpoint_every_n_steps: Optional[int] = neutral(None)
     #: Start ``fit`` from a checkpoint: ``auto`` (the resume checkpoint of an interrupted run
     #: of the same config, if any) or a ``.ckpt`` file. ``None``: from scratch.
-    ckpt_path: Optional[str] = None
+    ckpt_path: Optional[str] = neutral(None)
 
     def __post_init__(self) -> None:
         """Keys passed through to Lightning unchanged (``accelerator``, ``devices``,
@@ -196,16 +259,20 @@ class TrainerConfig:
 
 
 @dataclass
-class PlotsConfig:
+class PlotsConfig(Section):
     """Pictures of the run (partition map, evaluation plots), written and logged."""
 
     enabled: bool = True
     #: Number of classes shown in the class gallery (a seeded random sample).
     gallery_classes: int = 16
 
+    def __post_init__(self) -> None:
+        check_bool("plots.enabled", self.enabled)
+        check_int("plots.gallery_classes", self.gallery_classes, 1)
+
 
 @dataclass
-class DiscoveryConfig:
+class DiscoveryConfig(Section):
     """Iterative place discovery (docs/discovery.md): ``rounds`` rounds of partition →
     fine-tune → evaluate; round r >= 2 partitions with the descriptors of round r-1's
     fine-tuned backbone. ``rounds=1`` is the single-round experiment."""
@@ -218,28 +285,36 @@ class DiscoveryConfig:
 
     def __post_init__(self) -> None:
         """Ranges only; whether the strategy can run several rounds is checked with the strategy
-        (``vpcframe/discovery/options.py``)."""
+        (``vpcframe/config/run.py`` ``check_rounds``)."""
         check_int("discovery.rounds", self.rounds, 1)
         check_bool("discovery.warm_start", self.warm_start)
 
 
 @dataclass
-class RootConfig:
+class RootConfig(Section):
     """The whole composed config (``vpcframe --cfg job`` prints it)."""
 
+    #: Seeds Lightning (and its workers), the partition and the plots' samples.
     seed: int = 0
     #: Continue an interrupted run of the same config (same as ``trainer.ckpt_path=auto``).
-    resume: bool = False
-    paths: PathsConfig = field(default_factory=PathsConfig)
-    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    resume: bool = neutral(False)
+    paths: PathsConfig = neutral(default_factory=PathsConfig)
+    tracking: TrackingConfig = neutral(default_factory=TrackingConfig)
     gt: GroundTruthConfig = field(default_factory=GroundTruthConfig)
     data: DataConfig = field(default_factory=DataConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
-    plots: PlotsConfig = field(default_factory=PlotsConfig)
+    plots: PlotsConfig = neutral(default_factory=PlotsConfig)
     discovery: DiscoveryConfig = field(default_factory=DiscoveryConfig)
     # Plugin sections: their schema is the plugin's own dataclass, chosen by the config group.
     dataset: Any = None
     strategy: Any = None
     extractor: Any = None
     metrics: Dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """The sections check themselves; plugin sections are checked by their plugins."""
+        check_int("seed", self.seed, 0)
+        if self.seed > MAX_SEED:
+            raise ValueError(f"seed must be an integer >= 0 and < 2**32 (NumPy's seeds), got {self.seed}")
+        check_bool("resume", self.resume)

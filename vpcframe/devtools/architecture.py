@@ -32,12 +32,14 @@ END = "<!-- signatures: end -->"
 #: folder entry lists whatever is there); an object of :data:`LISTED` that is gone is an error.
 WHOLE_MODULES: tuple[str, ...] = (
     "vpcframe/types.py",
+    "vpcframe/config/run.py",
     "vpcframe/pipeline.py",
     "vpcframe/stages/sessions.py",
     "vpcframe/stages/partition.py",
     "vpcframe/stages/labelling.py",
     "vpcframe/stages/finetune.py",
     "vpcframe/stages/evaluate.py",
+    "vpcframe/stages/results.py",
     "vpcframe/stages/",  # any other stage module, after the ones above
 )
 
@@ -55,11 +57,18 @@ LISTED: tuple[tuple[str, str], ...] = (
     ("vpcframe/features/cache.py", "compute_descriptors"),
     ("vpcframe/groundtruth.py", "match_to_training"),
     ("vpcframe/groundtruth.py", "ground_truth_labels"),
-    ("vpcframe/discovery/loop.py", "run_rounds"),
     ("vpcframe/plots/partition_map.py", "plot_partition_map"),
     ("vpcframe/plots/evaluation.py", "write_evaluation_plots"),
     ("vpcframe/metrics/per_class.py", "per_class_table"),
-    ("vpcframe/tracking/experiment.py", "record_experiment"),
+    ("vpcframe/tracking/recorder.py", "RunRecorder.sessions_loaded"),
+    ("vpcframe/tracking/recorder.py", "RunRecorder.partitioned"),
+    ("vpcframe/tracking/recorder.py", "RunRecorder.evaluated"),
+    ("vpcframe/tracking/recorder.py", "RunRecorder.finished"),
+    ("vpcframe/tracking/job.py", "Job.from_hydra"),
+    ("vpcframe/tracking/job.py", "Job.validate"),
+    ("vpcframe/tracking/job.py", "Job.completed_metrics"),
+    ("vpcframe/tracking/job.py", "Job.start"),
+    ("vpcframe/tracking/job.py", "Job.begin"),
     ("vpcframe/tracking/mlflow_run.py", "JobRun"),
     ("vpcframe/cli/app.py", "run_job"),
 )

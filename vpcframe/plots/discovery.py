@@ -1,6 +1,6 @@
 """The discovery plot: SR@1, SR@5 and the localization median against the round.
 
-Input is the per-round table that :class:`vpcframe.discovery.tracking.RoundTracker` writes as
+Input is the per-round table that :class:`vpcframe.tracking.recorder.RunRecorder` writes as
 ``discovery.csv``: a ``round`` column (1..R) and metric columns named as in MLflow
 (``test/sr_top1``, ``test/sr_top5``, ``test/loc_median_m``, ``partition/n_classes``). A metric
 that was not computed is left out of the plot.

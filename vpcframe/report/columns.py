@@ -49,12 +49,13 @@ class MetricColumn:
     share: bool = False
 
 
+_ID = names.IDENTITY_COLUMNS  # the params are public names (#20)
 IDENTITIES: tuple[Identity, ...] = (
-    Identity("strategy", "Strategy", "strategy.name"),
-    Identity("K", "K", "strategy.K", numeric=True),
-    Identity("seed", "seed", "seed", numeric=True),
-    Identity("extractor", "extractor", "extractor.name"),
-    Identity("dataset", "dataset", "dataset.name"),
+    Identity("strategy", "Strategy", _ID["strategy"]),
+    Identity("K", "K", _ID["K"], numeric=True),
+    Identity("seed", "seed", _ID["seed"], numeric=True),
+    Identity("extractor", "extractor", _ID["extractor"]),
+    Identity("dataset", "dataset", _ID["dataset"]),
 )
 
 P, T = names.PARTITION_PREFIX, names.TEST_PREFIX

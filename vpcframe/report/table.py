@@ -21,6 +21,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from vpcframe.config.schema import result_neutral_keys
 from vpcframe.report.columns import (
     GROUP_KEYS,
     IDENTITY_PARAMS,
@@ -42,10 +43,9 @@ TEXT_HEADERS = ("Strategy", "extractor", "dataset", "run", "seeds")
 #: Columns that become group keys whenever they vary among the runs.
 _ALWAYS_SEPARATE = ("K", "extractor", "dataset")
 #: Params (or prefixes ending in ``.``) whose value does not change a run's results: runs that
-#: differ only in them are still averaged together.
-RESULT_NEUTRAL = ("paths.", "tracking.", "plots.", "hydra.", "trainer.enable_progress_bar",
-                  "trainer.num_threads", "data.num_workers", "data.feature_batch_size",
-                  "data.eval_batch_size")
+#: differ only in them are still averaged together. The one rule is the schema's (#20:
+#: ``vpcframe.config.schema.neutral``, also read by the config hash); ``hydra.`` is the report's.
+RESULT_NEUTRAL = ("hydra.", *(f"{key}." for key in result_neutral_keys()), *result_neutral_keys())
 
 
 def varying(runs: pd.DataFrame, keys: Sequence[str]) -> list[str]:

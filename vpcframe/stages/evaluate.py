@@ -11,6 +11,7 @@ import torch
 from vpcframe.config.schema import TrainerConfig
 from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import EvalContext, Metric
+from vpcframe.tracking import names
 from vpcframe.training.data import PlaceDataModule
 from vpcframe.training.module import PlaceClassifier
 
@@ -77,7 +78,7 @@ def score(metrics: dict[str, Metric], ctx: EvalContext) -> dict[str, float]:
         with plugin_call(metric, "compute(ctx)"):
             computed = metric.compute(ctx)
         for key, value in computed.items():
-            full = f"test/{key}"
+            full = f"{names.TEST_PREFIX}{key}"
             if full in values:
                 raise RuntimeError(f"metric {name!r} produced {full!r}, which another metric "
                                    f"already produced")

@@ -79,11 +79,13 @@ def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
 
 
 def fine_tune(model: PlaceClassifier, datamodule: PlaceDataModule, trainer_cfg: TrainerConfig,
-              job_dir: Path, logger: Any | None = None) -> FitResult:
+              job_dir: Path, logger: Any | None = None,
+              job: checkpoints.JobCheckpoints | None = None) -> FitResult:
     """Fit ``model``; afterwards it holds the best checkpoint's weights (by ``val/loss``; without
-    a validation split, the last epoch's, which it already holds: nothing is read back)."""
+    a validation split, the last epoch's, which it already holds: nothing is read back).
+    ``job``: the job's resume checkpoints (``None``: none written, the fit starts afresh)."""
     has_val = len(datamodule.val_set) > 0
-    resume = checkpoints.fit_setup(trainer_cfg)  # interruption / every-N checkpoints, resume
+    resume = checkpoints.fit_setup(trainer_cfg, job)  # interruption / every-N checkpoints, resume
     trainer, checkpoint = build_trainer(trainer_cfg, job_dir, logger, has_val,
                                         tuple(resume.callbacks))
     resume.prepare(datamodule)

@@ -10,7 +10,7 @@ Helpers: :mod:`~vpcframe.strategies.base` (parameter checks, :class:`PartitionSt
 (``partition_stats``), :mod:`~vpcframe.strategies.cues`, :mod:`~vpcframe.strategies.merge`,
 :mod:`~vpcframe.strategies.embedding`, :mod:`~vpcframe.strategies.kmeans`,
 :mod:`~vpcframe.strategies.headings`, :mod:`~vpcframe.strategies.quadtree`,
-:mod:`~vpcframe.strategies.small_classes`, :mod:`~vpcframe.strategies.progress`,
+:mod:`~vpcframe.strategies.small_classes`, :mod:`~vpcframe.strategies.stage_bar`,
 :mod:`~vpcframe.strategies.threads`.
 Nothing is imported here, so listing plugins stays cheap.
 """

@@ -29,7 +29,7 @@ from scipy import sparse
 from vpcframe.strategies.base import CountConfig, PartitionStrategy, key
 from vpcframe.strategies.embedding import embed
 from vpcframe.strategies.labels import relabel_first_appearance
-from vpcframe.strategies.progress import stages
+from vpcframe.strategies.stage_bar import stages
 from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
 from vpcframe.validation import check_bool, check_choice, check_int, check_optional_int, check_real

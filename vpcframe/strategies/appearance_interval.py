@@ -26,7 +26,7 @@ from vpcframe.strategies.embedding import embed
 from vpcframe.strategies.kmeans import KMEANS_ALGORITHMS, choose_algorithm, kmeans_labels
 from vpcframe.strategies.labels import relabel_first_appearance
 from vpcframe.strategies.merge import merge_small_neighbours
-from vpcframe.strategies.progress import stages
+from vpcframe.strategies.stage_bar import stages
 from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
 from vpcframe.validation import check_bool, check_choice, check_int, check_optional_int

@@ -1,7 +1,10 @@
 """Finding a job that already ran (``tracking.skip_completed``).
 
-Every job's run is tagged ``vpcframe.config_hash``: a hash of its resolved config without the
-keys that change no result (:func:`vpcframe.config.digest.config_hash`). With
+Every job's run is tagged ``vpcframe.config_hash`` (:data:`vpcframe.tracking.names.CONFIG_HASH_TAG`):
+a hash of its resolved config without the keys that change no result
+(:func:`vpcframe.config.digest.config_hash`; the keys are declared once, as field metadata of
+the schema: :func:`vpcframe.config.schema.result_neutral_keys`, which the report's averaging
+reads too). With
 ``tracking.skip_completed=true`` a job whose hash already has a FINISHED run in the experiment
 is not run again: its metrics are read from that run and returned to the sweeper, so an
 interrupted sweep resumes by running the same command.
@@ -15,11 +18,9 @@ from mlflow.entities import Run
 from mlflow.tracking import MlflowClient
 
 from vpcframe.config.resolvers import sqlite_path
+from vpcframe.tracking.names import CONFIG_HASH_TAG
 
 log = logging.getLogger(__name__)
-
-#: Run tag holding :func:`vpcframe.config.digest.config_hash` of the job's resolved config.
-CONFIG_HASH_TAG = "vpcframe.config_hash"
 
 
 def find_completed_run(client: MlflowClient, experiment_id: str, digest: str) -> Run | None:

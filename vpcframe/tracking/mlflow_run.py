@@ -65,33 +65,6 @@ def artifact_location_uri(location: str) -> str:
     return Path(location).expanduser().resolve().as_uri()
 
 
-def ensure_experiment(client: MlflowClient, name: str,
-                      artifact_location: str | None = None) -> str:
-    """The id of experiment ``name``, created if missing, tagged to open on the runs table.
-
-    ``artifact_location`` (a URI, see :func:`artifact_location_uri`) is where a newly created
-    experiment stores artifacts (``None``: MLflow's default). MLflow fixes it per experiment
-    at creation: an existing experiment keeps its own, which is logged when it differs.
-    """
-    experiment = client.get_experiment_by_name(name)
-    if experiment is None:
-        experiment_id = client.create_experiment(name, artifact_location=artifact_location)
-    else:
-        experiment_id = experiment.experiment_id
-        if experiment.lifecycle_stage == "deleted":
-            raise RuntimeError(
-                f"MLflow experiment {name!r} is deleted; restore it or choose another "
-                f"tracking.experiment"
-            )
-        existing = experiment.artifact_location
-        if artifact_location and existing.rstrip("/") != artifact_location.rstrip("/"):
-            log.info("MLflow experiment %r keeps its artifacts at %s (fixed when it was "
-                     "created; %s applies to new experiments)", name, existing,
-                     artifact_location)
-    client.set_experiment_tag(experiment_id, names.EXPERIMENT_KIND_TAG, names.EXPERIMENT_KIND)
-    return experiment_id
-
-
 def source_git_commit() -> str | None:
     """The git commit of the vpcframe source tree, when it is a git checkout."""
     source_dir = Path(__file__).resolve().parents[2]

@@ -25,3 +25,38 @@ CONFIG_ARTIFACT = "config.yaml"
 PARTITION_ARTIFACT = "partition.csv"
 PARTITION_MAP_ARTIFACT = "plots/partition_map.png"
 PER_CLASS_ARTIFACT = "per_class.csv"
+PLOTS_FOLDER = "plots"
+#: The job folder's copy of the results table (``test/*`` and ``partition/*``).
+METRICS_ARTIFACT = "metrics.json"
+#: One row per discovery round, and its plot (``discovery.rounds > 1``).
+DISCOVERY_HISTORY_ARTIFACT = "discovery.csv"
+DISCOVERY_PLOT_ARTIFACT = f"{PLOTS_FOLDER}/discovery.png"
+#: Where round r's features came from (``rounds/<r>/descriptors.json``, rounds 2..R).
+DESCRIPTORS_ARTIFACT = "descriptors.json"
+#: Folder of round r's records and checkpoints: ``rounds/<r>`` (see :func:`round_folder`).
+ROUNDS_FOLDER = "rounds"
+#: The traceback of a job that crashed.
+ERROR_ARTIFACT = "error.txt"
+
+#: Run tag holding the hash of the job's resolved config without its result-neutral keys
+#: (``vpcframe/config/digest.py``): ``tracking.skip_completed`` and ``resume`` look it up.
+CONFIG_HASH_TAG = "vpcframe.config_hash"
+#: Run tag: the id of the interrupted run whose checkpoint this run resumed.
+RESUMED_FROM_TAG = "vpcframe.resumed_from_run"
+#: Run tag: the job's output folder.
+OUTPUT_DIR_TAG = "vpcframe.output_dir"
+#: Param of a sweep's parent run: the sweep's command-line overrides.
+SWEEP_OVERRIDES_PARAM = "sweep.overrides"
+
+DATA_PREFIX = "data/"
+DISCOVERY_PREFIX = "discovery/"
+
+#: The identity of a run (the report's identity columns, the run name): column -> its param.
+IDENTITY_COLUMNS = {"strategy": "strategy.name", "K": "strategy.K", "seed": "seed",
+                    "extractor": "extractor.name", "dataset": "dataset.name"}
+
+
+def round_folder(index: int, rounds: int) -> str:
+    """Folder of round ``index`` of ``rounds``, relative to the job folder and the run's
+    artifacts: ``""`` (the job folder itself) for a single round, else ``rounds/<index>``."""
+    return "" if rounds == 1 else f"{ROUNDS_FOLDER}/{index}"

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from vpcframe.tracking import names
+
 #: MLflow's limit on a param value's length.
 MAX_PARAM_LENGTH = 6000
 
@@ -39,7 +41,7 @@ def default_run_name(config: Mapping[str, Any]) -> str:
 
 
 #: Keys always in the run name (never repeated as a varying key).
-_NAMED_ALWAYS = ("strategy", "strategy.name", "strategy.K", "seed")
+_NAMED_ALWAYS = ("strategy", *(names.IDENTITY_COLUMNS[k] for k in ("strategy", "K", "seed")))
 
 
 def _lookup(config: Mapping[str, Any], dotted: str) -> Any:

@@ -27,12 +27,40 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from vpcframe.config.resolvers import sqlite_path
+from vpcframe.tracking import names
 
 log = logging.getLogger(__name__)
 
 #: Seconds a process waits for another one preparing the same store.
 LOCK_TIMEOUT_S = 600.0
 
+
+
+def ensure_experiment(client: MlflowClient, name: str,
+                      artifact_location: str | None = None) -> str:
+    """The id of experiment ``name``, created if missing, tagged to open on the runs table.
+
+    ``artifact_location`` (a URI, see :func:`artifact_location_uri`) is where a newly created
+    experiment stores artifacts (``None``: MLflow's default). MLflow fixes it per experiment
+    at creation: an existing experiment keeps its own, which is logged when it differs.
+    """
+    experiment = client.get_experiment_by_name(name)
+    if experiment is None:
+        experiment_id = client.create_experiment(name, artifact_location=artifact_location)
+    else:
+        experiment_id = experiment.experiment_id
+        if experiment.lifecycle_stage == "deleted":
+            raise RuntimeError(
+                f"MLflow experiment {name!r} is deleted; restore it or choose another "
+                f"tracking.experiment"
+            )
+        existing = experiment.artifact_location
+        if artifact_location and existing.rstrip("/") != artifact_location.rstrip("/"):
+            log.info("MLflow experiment %r keeps its artifacts at %s (fixed when it was "
+                     "created; %s applies to new experiments)", name, existing,
+                     artifact_location)
+    client.set_experiment_tag(experiment_id, names.EXPERIMENT_KIND_TAG, names.EXPERIMENT_KIND)
+    return experiment_id
 
 
 def lock_path(tracking_uri: str) -> Path:
@@ -49,10 +77,8 @@ def prepare_store(tracking_uri: str, experiment: str, artifact_location: str | N
     under the store's file lock; return the experiment id.
 
     ``artifact_location`` is the artifact URI a newly created experiment gets (see
-    :func:`vpcframe.tracking.mlflow_run.ensure_experiment`).
+    :func:`ensure_experiment`).
     """
-    from vpcframe.tracking.mlflow_run import ensure_experiment  # that module calls this one
-
     database = sqlite_path(tracking_uri)
     if database is not None:
         database.parent.mkdir(parents=True, exist_ok=True)

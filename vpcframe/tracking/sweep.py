@@ -5,7 +5,6 @@ from __future__ import annotations
 import atexit
 import logging
 import os
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,7 +12,6 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from vpcframe.tracking import names
-from vpcframe.tracking.redact import secrets_of_command_line
 
 if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
     from vpcframe.tracking.mlflow_run import JobRun
@@ -58,20 +56,15 @@ class MlflowSweepCallback(Callback):
             raise SystemExit(f"vpcframe: error: the sweep cannot start: {exc}") from exc
 
     def _start(self, config: DictConfig) -> None:
-        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
+        from vpcframe.tracking.job import Job
+        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
 
-        if config.tracking.get("report_at_end"):
+        # #20: the same run start as a job's (typed tracking section, redacted overrides).
+        job = Job.for_sweep(config)
+        if job.tracking.report_at_end:
             _report_options(config, "check")  # a bad group-by key fails before any job runs
-        redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
-        overrides = redactor(" ".join(config.hydra.overrides.task))  # no URI credentials
-        run = start_job_run(
-            tracking_uri=str(config.tracking.uri),
-            experiment=str(config.tracking.experiment),
-            run_name=_run_name(overrides),
-            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides},
-            artifact_location=config.tracking.get("artifact_location"),
-        )
-        run.log_params({"sweep.overrides": overrides or "(none)"})
+        run = job.start_run(_run_name(job.overrides), {names.SWEEP_PARENT_TAG: "true"})
+        run.log_params({names.SWEEP_OVERRIDES_PARAM: job.overrides or "(none)"})
         self._run = run
         os.environ[SWEEP_PARENT_ENV] = run.run_id
         atexit.register(self._end, aborted=True)

@@ -27,40 +27,44 @@ import random
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 import pytorch_lightning as pl
 import torch
 
-from vpcframe.cli import signals
 from vpcframe.config.digest import config_hash
+from vpcframe.tracking import names
 
 log = logging.getLogger(__name__)
 
 CKPT_NAME = "last.ckpt"
 STATE_NAME = "state.json"
-RESUMED_FROM_TAG = "vpcframe.resumed_from_run"
+RESUMED_FROM_TAG = names.RESUMED_FROM_TAG
+
+
 @dataclass
 class JobCheckpoints:
-    """What the running job told this module (set by the app, read by ``fine_tune``)."""
+    """The running job's resume checkpoints (made by :func:`configure_job`, passed to
+    ``fine_tune``). ``stop_softly``: the process's hook that turns a signal during ``fit`` into
+    a stop at the next batch boundary (``vpcframe.cli.signals.stop_softly``, given by the app;
+    ``None``: signals are not intercepted)."""
 
     folder: Path
     resume: bool
     run_id: str | None = None
     explicit: str | None = None
     resumed_from: str | None = field(default=None, init=False)
+    stop_softly: Callable[[Callable[[], None] | None], None] | None = None
 
     @property
     def path(self) -> Path:
         return self.folder / CKPT_NAME
 
     def resume_path(self) -> str | None:
-        """The checkpoint ``fit`` should start from (``None``: from scratch)."""
+        """The checkpoint ``fit`` should start from (``None``: from scratch). An explicit
+        ``trainer.ckpt_path`` was checked with the config (``TrainerConfig``)."""
         if self.explicit:
-            if not Path(self.explicit).is_file():
-                raise ValueError(f"trainer.ckpt_path must be 'auto' or an existing checkpoint "
-                                 f"file, got {self.explicit!r} (no such file)")
             return self.explicit
         if self.resume and self.path.is_file():
             return str(self.path)
@@ -73,33 +77,15 @@ class JobCheckpoints:
             return None
 
 
-_JOB: JobCheckpoints | None = None
-
-
 def configure_job(resolved: Mapping[str, Any], outputs: Path, ckpt_path: str | None,
-                  resume: bool, run_id: str | None) -> JobCheckpoints:
-    """Register this job's resume folder and policy (``ckpt_path``: ``None``, ``"auto"`` or a
-    file). Returns it; :func:`current_job` gives it to ``fine_tune``."""
-    global _JOB
+                  resume: bool, run_id: str | None,
+                  stop_softly: Callable[..., None] | None = None) -> JobCheckpoints:
+    """This job's resume folder and policy (``ckpt_path``: ``None``, ``"auto"`` or a file),
+    to pass to ``fine_tune``."""
     auto = resume or (ckpt_path or "").strip().lower() == "auto"
     explicit = None if (ckpt_path is None or auto) else str(ckpt_path)
-    _JOB = JobCheckpoints(Path(outputs) / "resume" / config_hash(resolved), auto, run_id, explicit)
-    return _JOB
-
-
-def register_job(resolved: Mapping[str, Any], cfg: Any, run: Any) -> str | None:
-    """The app's hook: register the job (see :func:`configure_job`) and tag its MLflow ``run``
-    with the run it resumes, if any. Returns that run's id."""
-    job = configure_job(resolved, Path(str(cfg.paths.outputs)).expanduser().resolve(),
-                        cfg.trainer.get("ckpt_path"), bool(cfg.get("resume", False)), run.run_id)
-    previous = job.previous_run() if job.resume_path() else None
-    if previous:
-        run.set_tags({RESUMED_FROM_TAG: previous})
-    return previous
-
-
-def current_job() -> JobCheckpoints | None:
-    return _JOB
+    return JobCheckpoints(Path(outputs) / "resume" / config_hash(resolved), auto, run_id, explicit,
+                          stop_softly=stop_softly)
 
 
 class ResumableLoader:
@@ -201,7 +187,11 @@ class InterruptionCheckpoint(pl.Callback):
 
     def on_train_start(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
         connector = trainer._signal_connector
-        signals.stop_softly(lambda: setattr(connector, "received_sigterm", True))
+        self._stop_softly(lambda: setattr(connector, "received_sigterm", True))
+
+    def _stop_softly(self, action: Callable[[], None] | None) -> None:
+        if self.job.stop_softly is not None:
+            self.job.stop_softly(action)
 
     def on_train_batch_end(self, trainer: pl.Trainer, pl_module, outputs, batch, batch_idx) -> None:
         if self.loader is not None:
@@ -211,11 +201,11 @@ class InterruptionCheckpoint(pl.Callback):
             self.save(trainer, "every_n_steps")
 
     def on_train_end(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
-        signals.stop_softly(None)
+        self._stop_softly(None)
         shutil.rmtree(self.job.folder, ignore_errors=True)  # finished: nothing to resume
 
     def on_exception(self, trainer: pl.Trainer, pl_module, exception: BaseException) -> None:
-        signals.stop_softly(None)
+        self._stop_softly(None)
         if trainer.global_step > 0:
             self.save(trainer, f"interrupted ({type(exception).__name__})")
 
@@ -252,9 +242,8 @@ class FitSetup:
         datamodule.train_dataloader = train_dataloader  # type: ignore[method-assign]
 
 
-def fit_setup(trainer_cfg: Any) -> FitSetup:
-    """Callbacks and start checkpoint for this job's fit (nothing when no job registered)."""
-    job = current_job()
+def fit_setup(trainer_cfg: Any, job: JobCheckpoints | None) -> FitSetup:
+    """Callbacks and start checkpoint for the fit of ``job`` (nothing without one)."""
     if job is None:
         return FitSetup([], None)
     single = str(trainer_cfg.devices) in ("1", "auto") and "ddp" not in str(trainer_cfg.strategy)
@@ -271,5 +260,4 @@ def fit_setup(trainer_cfg: Any) -> FitSetup:
 
 
 __all__ = ["CKPT_NAME", "RESUMED_FROM_TAG", "FitSetup", "InterruptionCheckpoint", "JobCheckpoints",
-           "ResumableLoader", "configure_job", "current_job", "fit_setup",
-           "register_job"]
+           "ResumableLoader", "configure_job", "fit_setup"]

@@ -9,7 +9,8 @@ import pytorch_lightning as pl
 import torch
 from torch.utils.data import DataLoader, Dataset, default_collate
 
-from vpcframe.config.schema import DataConfig, check_val_fraction
+from vpcframe.config.schema import DataConfig
+from vpcframe.validation import check_val_fraction
 
 
 class LabelledImages(Dataset):

@@ -1,7 +1,7 @@
 """The run's progress on the log: ``[i/n] stage`` lines with the seconds since the run started.
 
 :func:`vpcframe.pipeline.run_experiment` logs the stages up to ``evaluate``;
-:func:`vpcframe.tracking.experiment.record_experiment` the last one and the closing
+:meth:`vpcframe.tracking.recorder.RunRecorder.finished` the last one and the closing
 ``done in ...`` line, from the same start time (:attr:`StageClock.t0`).
 """
 

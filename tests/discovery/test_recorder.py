@@ -1,4 +1,5 @@
-"""Per-round records: partition agreement, files, MLflow history read back, the plot."""
+"""What the recorder writes per round: partition agreement, files, MLflow history read back,
+the plot."""
 
 from __future__ import annotations
 
@@ -8,12 +9,13 @@ import pytest
 from mlflow.tracking import MlflowClient
 from PIL import Image
 
-from vpcframe.discovery.tracking import RoundTracker, partition_agreement, write_discovery_history
+from vpcframe.config.schema import PlotsConfig
 from vpcframe.plots.discovery import plot_discovery
 from vpcframe.stages.labelling import label_test_images
 from vpcframe.stages.partition import Partition
 from vpcframe.strategies.stats import partition_stats
 from vpcframe.tracking.mlflow_run import start_job_run
+from vpcframe.tracking.recorder import RunRecorder, partition_agreement
 from vpcframe.types import Poses, Session
 
 
@@ -46,7 +48,8 @@ def run_tracker(rounds: int, tmp_path, with_run: bool = True):
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     run = start_job_run(uri, "t", "r") if with_run else None
     train = session()
-    tracker = RoundTracker(rounds, train, tmp_path / "job", run, plots=True, title="x")
+    tracker = RunRecorder(tmp_path / "job", run, PlotsConfig(enabled=True), rounds, title="x")
+    tracker.sessions_loaded(train, {})
     labels = [np.repeat(np.arange(3), 10), np.repeat(np.arange(5), 6), np.repeat(np.arange(6), 5)]
     match = np.arange(0, 30, 3)
     for r in range(1, rounds + 1):
@@ -55,8 +58,8 @@ def run_tracker(rounds: int, tmp_path, with_run: bool = True):
                             {"checkpoint": f"round{r - 1}.ckpt"} if r > 1 else None)
         tracker.evaluated(Result(r, {"test/sr_top1": 0.1 * r, "test/sr_top5": 0.2 * r,
                                      "test/loc_median_m": 10.0 / r}))
-    if rounds > 1:  # at the end of the run (vpcframe.tracking.experiment.record_experiment)
-        write_discovery_history(tracker.history, tmp_path / "job", run, plots=True, title="x")
+    if rounds > 1:  # at the end of the run (RunRecorder.finished)
+        tracker._discovery_history(tracker.history)
     if run is not None:
         run.end("FINISHED")
     return MlflowClient(uri), run, tmp_path / "job"

@@ -99,9 +99,15 @@ def dump(outputs: Path) -> dict[str, Any]:
     return {"runs": record}
 
 
-def compare(before: dict[str, Any], after: dict[str, Any]) -> list[str]:
-    """The differences between two dumps, one line each (empty: identical)."""
+def compare(before: dict[str, Any], after: dict[str, Any],
+            ignore_tags: tuple[str, ...] = ()) -> list[str]:
+    """The differences between two dumps, one line each (empty: identical), leaving out the
+    tags ``ignore_tags`` (a change made on purpose, e.g. ``vpcframe.config_hash``)."""
     diffs = []
+    for dump_ in (before, after):
+        for run in dump_["runs"]:
+            for tag in ignore_tags:
+                run["tags"].pop(tag, None)
     if len(before["runs"]) != len(after["runs"]):
         diffs.append(f"{len(before['runs'])} runs before, {len(after['runs'])} after")
     for a, b in zip(before["runs"], after["runs"]):
@@ -151,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
     c = sub.add_parser("compare", help="compare two dumps; exit 1 when they differ")
     c.add_argument("before", type=Path)
     c.add_argument("after", type=Path)
+    c.add_argument("--ignore-tag", action="append", default=[],
+                   help="a tag changed on purpose (repeatable)")
     args = parser.parse_args(argv)
     if args.command == "run":
         print("\n".join(str(p) for p in run_all(args.prefix, args.only)))
@@ -158,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "dump":
         args.out.write_text(json.dumps(dump(args.outputs), indent=1, sort_keys=True) + "\n")
         return 0
-    diffs = compare(json.loads(args.before.read_text()), json.loads(args.after.read_text()))
+    diffs = compare(json.loads(args.before.read_text()), json.loads(args.after.read_text()),
+                    tuple(args.ignore_tag))
     print("\n".join(diffs) if diffs else "identical")
     return 1 if diffs else 0
 

@@ -37,10 +37,11 @@ def test_every_section_is_validated_and_the_run_object_is_frozen(tmp_path):
         run.strategy = None  # type: ignore[misc]
     with pytest.raises(dataclasses.FrozenInstanceError, match="frozen"):
         run.config.tracking.experiment = "other"
-    for override, message in [("seed=-1", "seed must be an integer >= 0, got -1"),
-                              ("seed=4294967296", "seed must be an integer >= 0 and < 2**32"),
-                              ("plots.gallery_classes=0", "plots.gallery_classes must be an integer >= 1, got 0"),
-                              ("tracking.objective=sr_top5", "tracking.objective: expected a logged metric key")]:
+    bad = [("seed=-1", "seed must be an integer >= 0, got -1"),
+           ("seed=4294967296", "seed must be an integer >= 0 and < 2**32"),
+           ("plots.gallery_classes=0", "plots.gallery_classes must be an integer >= 1, got 0"),
+           ("tracking.objective=sr_top5", "tracking.objective: expected a logged metric key")]
+    for override, message in bad:
         with pytest.raises(ValueError) as info:
             load_run(composed([f"paths.outputs={tmp_path}", override]))
         assert str(info.value).startswith(message) and "\n" not in str(info.value)

@@ -15,7 +15,7 @@ from pathlib import Path
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # Shared types and rules, and the public names of what a run records (read by everyone).
     ("foundation", ("vpcframe", "vpcframe.types", "vpcframe.validation", "vpcframe.geometry",
-                    "vpcframe.storage", "vpcframe.tracking.names")),
+                    "vpcframe.storage", "vpcframe.cached_folder", "vpcframe.tracking.names")),
     ("plugin contracts", ("vpcframe.plugins",)),
     # What the method computes; plugins and the built-ins' helpers.
     ("domain", ("vpcframe.groundtruth", "vpcframe.strategies", "vpcframe.metrics",
@@ -34,8 +34,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 #: Edges owned by another change in flight, tolerated until it lands (importer, imported).
 #: The integrator removes each line once its owner's branch is merged.
 PENDING_EDGES: tuple[tuple[str, str], ...] = (
-    # synth (#20, extractors): the colorhist <-> histogram cycle.
-    ("vpcframe.extractors.histogram", "vpcframe.extractors.colorhist"),
     # plugins (#24): plugins/registry.py imports the public API above it.
     ("vpcframe.plugins.registry", "vpcframe.api"),
 )

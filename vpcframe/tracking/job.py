@@ -1,22 +1,9 @@
-"""A Hydra job's life on the tracking store: :class:`Job`.
+"""A Hydra job's life on the tracking store: :class:`Job` (the sequence is in
+docs/ARCHITECTURE.md, "The run object, the Job and the recorder").
 
 The single job (``vpcframe/cli/app.py: run_job``) and a sweep's parent run
-(``vpcframe/tracking/sweep.py``) start their MLflow runs through the same :meth:`Job.start_run`
-(redacted overrides, the typed ``tracking`` section, the store prepared under its file lock).
-A job's sequence, in order:
-
-1. :meth:`Job.from_hydra`: the redaction of the command line's and the tracking URI's secrets
-   installed, Hydra's copies of the overrides in the job folder rewritten;
-2. :meth:`Job.validate`: the frozen run object (``vpcframe/config/run.py``), the objective
-   and the config hash;
-3. :meth:`Job.completed_metrics`: with ``tracking.skip_completed``, a FINISHED run of the same
-   config answers instead;
-4. :meth:`Job.start`: ``config.yaml`` written (redacted), the run created RUNNING;
-5. :meth:`Job.begin`: the resume checkpoints (tagging the run resumed), the params and
-   ``config.yaml`` logged; returns the :class:`~vpcframe.tracking.recorder.RunRecorder` and the
-   :class:`~vpcframe.training.checkpoints.JobCheckpoints` the pipeline is given.
-
-The run ends when its ``with`` block ends (:class:`~vpcframe.tracking.mlflow_run.JobRun`).
+(``vpcframe/tracking/sweep.py``) start their MLflow runs through the same :meth:`Job.start_run`;
+the run ends when its ``with`` block ends (:class:`~vpcframe.tracking.mlflow_run.JobRun`).
 """
 
 from __future__ import annotations
@@ -155,7 +142,7 @@ class Job:
         return RunRecorder.of(spec, self.dir, run), checkpoints
 
     def _spec(self) -> RunConfig:
-        if self.run is None:
+        if self.run is None or self.digest is None:
             raise RuntimeError("Job.validate comes first")
         return self.run
 
@@ -164,8 +151,7 @@ class Job:
 
     def _digest(self) -> str:
         self._spec()
-        assert self.digest is not None
-        return self.digest
+        return str(self.digest)
 
 
 def _install_redactor(tracking_uri: str) -> Redactor:

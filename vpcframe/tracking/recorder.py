@@ -1,22 +1,10 @@
 """Everything a run records, into its job folder and its MLflow run: :class:`RunRecorder`.
 
-The pipeline (:func:`vpcframe.pipeline.run_experiment`) tells the recorder what happens as it
-happens, so a user watching a long run sees round r's partition and scores before round r+1
-trains, and an interrupted run keeps the rounds it finished; the caller then hands it the
-finished result (:meth:`RunRecorder.finished`). Names and paths are those of
-``vpcframe/tracking/names.py``.
-
-- :meth:`~RunRecorder.sessions_loaded`: the ``data/*`` values (step 0).
-- :meth:`~RunRecorder.partitioned` / :meth:`~RunRecorder.evaluated`: each round's
-  ``partition/*`` and ``test/*`` values; with one round at step 0, with ``R > 1`` rounds as
-  metric history with ``step = round`` (so the latest value under each usual name is the final
-  round's), plus ``discovery/ari_prev`` and ``discovery/nmi_prev`` (adjusted Rand index and
-  normalised mutual information of round r's labels against round r-1's, steps 2..R),
-  ``rounds/<r>/partition.csv`` and ``rounds/<r>/descriptors.json`` (where round r's features
-  came from). The final partition is also ``partition.csv`` and ``plots/partition_map.png``.
-- :meth:`~RunRecorder.finished`: ``metrics.json`` (the result's ``test/*`` and
-  ``partition/*``), ``per_class.csv``, with several rounds ``discovery.csv`` and
-  ``plots/discovery.png``, and with ``plots.enabled`` the evaluation plots under ``plots/``.
+The pipeline tells the recorder what happens as it happens (so a user watching a long run sees
+round r's partition and scores before round r+1 trains, and an interrupted run keeps the rounds
+it finished); the caller hands it the finished result (:meth:`RunRecorder.finished`). What is
+recorded, per round and at the end, is listed in docs/discovery.md ("What is recorded"); the
+names and paths are those of ``vpcframe/tracking/names.py``.
 """
 
 from __future__ import annotations

@@ -193,7 +193,9 @@ def _logger(recorder: RunRecorder) -> Any:
         return None
     from vpcframe.training.logger import SharedRunMLFlowLogger
 
-    return SharedRunMLFlowLogger(recorder.run.tracking_uri, recorder.run.run_id)
+    logger = SharedRunMLFlowLogger(recorder.run.tracking_uri, recorder.run.run_id)
+    logger._mlflow_client = recorder.run.client  # reliab-b #27.3: the job's (guarded) client
+    return logger
 
 
 __all__ = ["ExperimentResult", "RoundResult", "format_metrics", "initial_classifier",

@@ -29,6 +29,7 @@ from vpcframe.validation import (
     check_int,
     check_optional_int,
     check_real,
+    check_seed,
     check_val_fraction,
 )
 
@@ -37,8 +38,6 @@ OPTIMIZERS = ("adamw", "adam", "sgd")
 SCHEDULERS = ("cosine", "step", "none")
 #: Field metadata key of a result-neutral key (:func:`neutral`).
 RESULT_NEUTRAL = "vpcframe.result_neutral"
-#: Largest ``seed`` (NumPy's seeds are 32-bit).
-MAX_SEED = 2**32 - 1
 
 
 class Section:
@@ -123,6 +122,10 @@ class TrackingConfig(Section):
     report_at_end: bool = False
     #: ``--group-by`` keys of that report (mean ± std over the other runs, e.g. the seeds).
     report_group_by: List[str] = field(default_factory=lambda: ["strategy"])
+    #: Seconds a job waits for a tracking server that stopped answering before it ends with
+    #: one line, its remaining records kept for ``vpcframe-sync`` (``null``: MLflow's own
+    #: retries, minutes). See ``vpcframe/tracking/offline.py``.
+    server_timeout_s: Optional[float] = 60.0
 
     def __post_init__(self) -> None:
         """``report_group_by``'s keys are checked against the report's columns when a sweep
@@ -134,6 +137,8 @@ class TrackingConfig(Section):
         for key in ("skip_completed", "report_at_end"):
             check_bool(f"tracking.{key}", getattr(self, key))
         parse_objective(self.objective)
+        if self.server_timeout_s is not None:
+            check_real("tracking.server_timeout_s", self.server_timeout_s, 1.0)
 
 
 @dataclass
@@ -314,7 +319,5 @@ class RootConfig(Section):
 
     def __post_init__(self) -> None:
         """The sections check themselves; plugin sections are checked by their plugins."""
-        check_int("seed", self.seed, 0)
-        if self.seed > MAX_SEED:
-            raise ValueError(f"seed must be an integer >= 0 and < 2**32 (NumPy's seeds), got {self.seed}")
+        check_seed("seed", self.seed)  # NumPy's range
         check_bool("resume", self.resume)

@@ -85,6 +85,9 @@ class Job:
         """The run object of ``cfg`` (every parameter checked, before any work)."""
         self.run = load_run(cfg)
         self._tracking = self.run.config.tracking
+        from vpcframe.tracking import offline
+
+        offline.apply_server_timeout(self.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
         self.objective = parse_objective(self.run.config.tracking.objective)
         self.digest = config_hash(self.run.resolved)
         return self.run
@@ -106,20 +109,26 @@ class Job:
 
         return start_job_run(
             tracking_uri=self.tracking.uri, experiment=self.tracking.experiment,
-            run_name=run_name, tags={names.OVERRIDES_TAG: self.overrides or "(none)", **tags},
+            # redacted: a name may pull a secret in (${oc.env:MLFLOW_TRACKING_PASSWORD})
+            run_name=self.redactor(run_name), tags={names.OVERRIDES_TAG: self.overrides or "(none)", **tags},
             parent_run_id=parent_run_id, artifact_location=self.tracking.artifact_location)
 
     def start(self) -> JobRun:
         """Write ``config.yaml`` (redacted) and create the job's run, a child of the sweep's
-        parent run in a multirun."""
+        parent run in a multirun; a tracking server's run gets a client that journals the
+        records when the server is lost (:mod:`vpcframe.tracking.offline`)."""
         from vpcframe.tracking.mlflow_run import parent_run_id_from_env
 
         resolved = self._resolved()
         (self.dir / names.CONFIG_ARTIFACT).write_text(self.redactor(OmegaConf.to_yaml(resolved)))
+        from vpcframe.tracking import offline
+
         name = self.tracking.run_name or job_run_name(resolved, self.hydra_cfg)
-        return self.start_run(name, {names.OUTPUT_DIR_TAG: str(self.dir),
-                                     names.CONFIG_HASH_TAG: self._digest()},
-                              parent_run_id_from_env())
+        run = self.start_run(name, {names.OUTPUT_DIR_TAG: str(self.dir),
+                                    names.CONFIG_HASH_TAG: self._digest()},
+                             parent_run_id_from_env())
+        offline.guard(run, self.dir)  # reliab-b #27.3: a lost server → journal, one line
+        return run
 
     def begin(self, run: JobRun,
               stop_softly: Callable[..., None] | None = None) -> tuple[RunRecorder, JobCheckpoints]:

@@ -20,7 +20,7 @@ from vpcframe.config.digest import config_hash
 from vpcframe.config.objective import Objective, parse_objective
 from vpcframe.config.run import RunConfig, load_run, section
 from vpcframe.config.schema import TrackingConfig
-from vpcframe.tracking import names
+from vpcframe.tracking import names, offline
 from vpcframe.tracking.params import flatten_config, job_run_name
 from vpcframe.tracking.redact import Redactor, install_redaction, secrets_of_command_line
 
@@ -85,8 +85,6 @@ class Job:
         """The run object of ``cfg`` (every parameter checked, before any work)."""
         self.run = load_run(cfg)
         self._tracking = self.run.config.tracking
-        from vpcframe.tracking import offline
-
         offline.apply_server_timeout(self.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
         self.objective = parse_objective(self.run.config.tracking.objective)
         self.digest = config_hash(self.run.resolved)
@@ -110,7 +108,8 @@ class Job:
         return start_job_run(
             tracking_uri=self.tracking.uri, experiment=self.tracking.experiment,
             # redacted: a name may pull a secret in (${oc.env:MLFLOW_TRACKING_PASSWORD})
-            run_name=self.redactor(run_name), tags={names.OVERRIDES_TAG: self.overrides or "(none)", **tags},
+            run_name=self.redactor(run_name),
+            tags={names.OVERRIDES_TAG: self.overrides or "(none)", **tags},
             parent_run_id=parent_run_id, artifact_location=self.tracking.artifact_location)
 
     def start(self) -> JobRun:
@@ -121,8 +120,6 @@ class Job:
 
         resolved = self._resolved()
         (self.dir / names.CONFIG_ARTIFACT).write_text(self.redactor(OmegaConf.to_yaml(resolved)))
-        from vpcframe.tracking import offline
-
         name = self.tracking.run_name or job_run_name(resolved, self.hydra_cfg)
         run = self.start_run(name, {names.OUTPUT_DIR_TAG: str(self.dir),
                                     names.CONFIG_HASH_TAG: self._digest()},

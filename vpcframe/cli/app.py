@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from vpcframe.cli import interpreter, outcome, signals
-from vpcframe.config.check import check_argv
+from vpcframe.config.plugin_overrides import apply_plugin_switches, check_argv
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
@@ -115,6 +115,7 @@ def main() -> None:
 
         sys.exit(new_plugin_main(sys.argv[2:]))
     install_redaction(secrets_of_command_line(sys.argv[1:], os.environ))
+    apply_plugin_switches(sys.argv[1:])  # plugins.disable=[...] before any plugin is listed
     for error in register_configs():
         # Reported, not fatal: only a run that selects the broken plugin fails.
         print(f"vpcframe: warning: {error}", file=sys.stderr)

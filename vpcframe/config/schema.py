@@ -115,7 +115,7 @@ class TrackingConfig(Section):
     #: See ``vpcframe/tracking/completed.py`` for what the config comparison leaves out.
     skip_completed: bool = False
     #: The value a job returns to a Hydra sweeper (always maximised): a logged metric key,
-    #: ``-`` in front to negate it, e.g. ``-test/loc_median_m``.
+    #: negated when its metric declares lower is better (``test/loss``); ``-`` in front negates.
     objective: str = "test/sr_top5"
     #: At the end of a multirun, make ``vpcframe-report``'s table of the sweep's runs and log it
     #: to the sweep's parent run under ``report/`` (files also in ``<sweep dir>/report``).
@@ -231,7 +231,7 @@ class TrainerConfig(Section):
     max_epochs: int = 1
     #: Fraction of the training batches used per epoch, in (0, 1] (for quick checks).
     limit_train_batches: float = 1.0
-    log_every_n_steps: int = 10
+    log_every_n_steps: int = neutral(10)
     gradient_clip_val: Optional[float] = None
     deterministic: bool = False
     enable_progress_bar: bool = neutral(True)
@@ -296,6 +296,15 @@ class DiscoveryConfig(Section):
 
 
 @dataclass
+class PluginsConfig(Section):
+    """Plugin selection (docs/PLUGINS.md). ``disable``: distributions whose plugins are switched
+    off, as ``$VPCFRAME_DISABLE_PLUGINS`` does; read from the command line before Hydra composes
+    (``vpcframe/config/plugin_overrides.py``), so set it there, not in a yaml."""
+
+    disable: List[str] = field(default_factory=list)
+
+
+@dataclass
 class RootConfig(Section):
     """The whole composed config (``vpcframe --cfg job`` prints it)."""
 
@@ -311,6 +320,8 @@ class RootConfig(Section):
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     plots: PlotsConfig = neutral(default_factory=PlotsConfig)
     discovery: DiscoveryConfig = field(default_factory=DiscoveryConfig)
+    #: Which plugins are switched off changes no result of a run that runs (#24).
+    plugins: PluginsConfig = neutral(default_factory=PluginsConfig)  # plugins team's hook (#24)
     # Plugin sections: their schema is the plugin's own dataclass, chosen by the config group.
     dataset: Any = None
     strategy: Any = None

@@ -20,8 +20,12 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # What the method computes; plugins and the built-ins' helpers.
     ("domain", ("vpcframe.groundtruth", "vpcframe.strategies", "vpcframe.metrics",
                 "vpcframe.extractors", "vpcframe.data", "vpcframe.features", "vpcframe.plots")),
-    ("plugin authors' API", ("vpcframe.api", "vpcframe.testing", "vpcframe.scaffold")),
+    ("plugin authors' API", ("vpcframe.api", "vpcframe.scaffold")),
     ("config", ("vpcframe.config",)),
+    # Contract checks that compose a config (check_entry_point).
+    ("plugin authors' kit", ("vpcframe.testing",)),
+    # What a run is called (params, tags, labels): pure functions of the resolved config.
+    ("run labels", ("vpcframe.tracking.params", "vpcframe.tracking.sweep_labels")),
     ("training", ("vpcframe.training",)),
     ("stages", ("vpcframe.stages", "vpcframe.discovery")),
     # Reads a store back through the public names (vpcframe-report, a sweep's report).
@@ -34,8 +38,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 #: Edges owned by another change in flight, tolerated until it lands (importer, imported).
 #: The integrator removes each line once its owner's branch is merged.
 PENDING_EDGES: tuple[tuple[str, str], ...] = (
-    # plugins (#24): plugins/registry.py imports the public API above it.
-    ("vpcframe.plugins.registry", "vpcframe.api"),
 )
 
 

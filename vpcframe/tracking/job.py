@@ -21,8 +21,9 @@ from vpcframe.config.objective import Objective, parse_objective
 from vpcframe.config.run import RunConfig, load_run, section
 from vpcframe.config.schema import TrackingConfig
 from vpcframe.tracking import names, offline
-from vpcframe.tracking.params import flatten_config, job_run_name
+from vpcframe.tracking.params import job_run_name
 from vpcframe.tracking.redact import Redactor, install_redaction, secrets_of_command_line
+from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
 
 if TYPE_CHECKING:  # mlflow, torch: imported when a run starts, not when a sweep is built
     from vpcframe.tracking.mlflow_run import JobRun
@@ -86,7 +87,7 @@ class Job:
         self.run = load_run(cfg)
         self._tracking = self.run.config.tracking
         offline.apply_server_timeout(self.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
-        self.objective = parse_objective(self.run.config.tracking.objective)
+        self.objective = parse_objective(self.tracking.objective, cfg.metrics)  # direction: #24
         self.digest = config_hash(self.run.resolved)
         return self.run
 
@@ -143,7 +144,8 @@ class Job:
         if previous:
             run.set_tags({names.RESUMED_FROM_TAG: previous})
             log.info("resuming the fit of MLflow run %s", previous)
-        run.log_params(self.redactor.mapping(flatten_config(resolved)))
+        run.log_params(self.redactor.mapping(job_params(resolved)))  # #21: what a reader needs
+        run.set_tags(self.redactor.mapping(job_tags(resolved, parent_tags(run))))
         run.log_artifact(self.dir / names.CONFIG_ARTIFACT)
         return RunRecorder.of(spec, self.dir, run), checkpoints
 

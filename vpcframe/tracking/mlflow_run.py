@@ -26,8 +26,7 @@ from vpcframe.tracking.store import prepare_store
 
 log = logging.getLogger(__name__)
 
-#: Set by the sweep callback for the jobs of a multirun (inherited by launcher processes).
-SWEEP_PARENT_ENV = "VPCFRAME_MLFLOW_PARENT_RUN_ID"
+SWEEP_PARENT_ENV = names.SWEEP_PARENT_ENV
 
 #: MLflow's per-request limits for log_batch.
 _MAX_PARAMS_PER_BATCH = 100

@@ -23,6 +23,7 @@ from vpcframe.stages.results import ExperimentResult, RoundResult
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import JobRun
 from vpcframe.tracking.stage_clock import StageClock
+from vpcframe.tracking.sweep_labels import session_tags
 from vpcframe.types import Session
 
 
@@ -87,10 +88,11 @@ class RunRecorder:
         return path
 
     def sessions_loaded(self, train: Session, info: dict[str, float]) -> None:
-        """Log the ``data/*`` values (step 0) as soon as the sessions are known."""
+        """Tag the run with the ``data/*`` values as soon as the sessions are known (tags, not
+        metrics: constants of the data, or cache counters; #21 :func:`session_tags`)."""
         self._train = train
         if self.run is not None:
-            self.run.log_metrics(info)
+            self.run.set_tags(session_tags(info))
 
     def partitioned(self, index: int, partition: Partition, truth: TestGroundTruth,
                     descriptors: dict[str, Any] | None) -> None:

@@ -16,7 +16,7 @@ from vpcframe.config.run import load_run
 from vpcframe.config.schema import RootConfig, Section, neutral, result_neutral_keys
 from vpcframe.config.store import SCHEMA_NAME, register_configs
 from vpcframe.plugins.registry import get_registry
-from vpcframe.report.table import _neutral
+from vpcframe.tracking.sweep_labels import is_result_neutral as _neutral
 from vpcframe.validation import check_int
 
 QUICK = ["extractor=colorhist", "strategy=time"]

@@ -18,6 +18,7 @@ from vpcframe.pipeline import ExperimentResult, format_metrics, run_experiment
 from vpcframe.tracking import names
 from vpcframe.tracking.mlflow_run import start_job_run
 from vpcframe.tracking.recorder import RunRecorder, partition_metrics
+from vpcframe.tracking.sweep_labels import session_tags
 
 METRICS_FILE = names.METRICS_ARTIFACT
 
@@ -136,8 +137,10 @@ def test_with_a_run_the_rounds_log_as_they_go_and_finished_logs_the_rest(tmp_pat
         live = client.get_run(run.run_id)
         assert live.info.status == "RUNNING"  # run_experiment does not end the run
         logged = live.data.metrics
-        for key, value in {**result.metrics, **result.data_info}.items():
+        for key, value in result.metrics.items():
             assert logged[key] == pytest.approx(value, rel=1e-6), key
+        tags = live.data.tags  # the data/* numbers are tags (#21)
+        assert all(tags[k] == v for k, v in session_tags(result.data_info).items())
         assert any(k.startswith("train/") for k in logged) and any(k.startswith("val/") for k in logged)
         assert artifact_paths(client, run.run_id) == {names.PARTITION_ARTIFACT, names.PARTITION_MAP_ARTIFACT}
 

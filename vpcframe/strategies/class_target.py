@@ -1,6 +1,6 @@
 """Run any strategy at a target number of classes (``class_target.*``; the search and its
 guarantees: docs/strategies.md "Equal class counts"). :func:`with_class_target` wraps the
-constructed strategy (``vpcframe/pipeline.py`` ``build_parts``); ``partition_training`` logs the
+constructed strategy (``vpcframe/config/run.py`` ``load_run``); ``partition_training`` logs the
 wrapper's :attr:`ClassTargetStrategy.search_stats` as ``partition/class_target_*``."""
 
 from __future__ import annotations

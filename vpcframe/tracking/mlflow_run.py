@@ -26,8 +26,7 @@ from vpcframe.tracking.store import prepare_store
 
 log = logging.getLogger(__name__)
 
-#: Set by the sweep callback for the jobs of a multirun (inherited by launcher processes).
-SWEEP_PARENT_ENV = "VPCFRAME_MLFLOW_PARENT_RUN_ID"
+SWEEP_PARENT_ENV = names.SWEEP_PARENT_ENV
 
 #: MLflow's per-request limits for log_batch.
 _MAX_PARAMS_PER_BATCH = 100
@@ -63,33 +62,6 @@ def artifact_location_uri(location: str) -> str:
     if "://" in location:
         return location
     return Path(location).expanduser().resolve().as_uri()
-
-
-def ensure_experiment(client: MlflowClient, name: str,
-                      artifact_location: str | None = None) -> str:
-    """The id of experiment ``name``, created if missing, tagged to open on the runs table.
-
-    ``artifact_location`` (a URI, see :func:`artifact_location_uri`) is where a newly created
-    experiment stores artifacts (``None``: MLflow's default). MLflow fixes it per experiment
-    at creation: an existing experiment keeps its own, which is logged when it differs.
-    """
-    experiment = client.get_experiment_by_name(name)
-    if experiment is None:
-        experiment_id = client.create_experiment(name, artifact_location=artifact_location)
-    else:
-        experiment_id = experiment.experiment_id
-        if experiment.lifecycle_stage == "deleted":
-            raise RuntimeError(
-                f"MLflow experiment {name!r} is deleted; restore it or choose another "
-                f"tracking.experiment"
-            )
-        existing = experiment.artifact_location
-        if artifact_location and existing.rstrip("/") != artifact_location.rstrip("/"):
-            log.info("MLflow experiment %r keeps its artifacts at %s (fixed when it was "
-                     "created; %s applies to new experiments)", name, existing,
-                     artifact_location)
-    client.set_experiment_tag(experiment_id, names.EXPERIMENT_KIND_TAG, names.EXPERIMENT_KIND)
-    return experiment_id
 
 
 def source_git_commit() -> str | None:

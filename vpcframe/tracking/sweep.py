@@ -5,7 +5,6 @@ from __future__ import annotations
 import atexit
 import logging
 import os
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,7 +12,6 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from vpcframe.tracking import names, sweep_summary
-from vpcframe.tracking.redact import secrets_of_command_line
 from vpcframe.tracking.sweep_labels import sweep_overrides, sweep_title, swept_keys
 
 if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
@@ -61,20 +59,15 @@ class MlflowSweepCallback(Callback):
             raise SystemExit(f"vpcframe: error: the sweep cannot start: {exc}") from exc
 
     def _start(self, config: DictConfig) -> None:
-        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV, start_job_run
+        from vpcframe.tracking.job import Job
+        from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
 
+        # #20: the same run start as a job's (typed tracking section, redacted overrides).
+        job = Job.for_sweep(config)
         _report_options(config, "check")  # a bad group-by key fails before any job runs
-        redactor = secrets_of_command_line(sys.argv[1:], os.environ, str(config.tracking.uri))
-        overrides = redactor(" ".join(config.hydra.overrides.task))  # no URI credentials
-        tags = _sweep_tags(config, redactor)
-        run = start_job_run(
-            tracking_uri=str(config.tracking.uri),
-            experiment=str(config.tracking.experiment),
-            run_name=tags[names.SWEEP_TAG],
-            tags={names.SWEEP_PARENT_TAG: "true", names.OVERRIDES_TAG: overrides, **tags},
-            artifact_location=config.tracking.get("artifact_location"),
-        )
-        run.log_params({"sweep.overrides": overrides or "(none)"})
+        tags = _sweep_tags(config, job.redactor)
+        run = job.start_run(tags[names.SWEEP_TAG], {names.SWEEP_PARENT_TAG: "true", **tags})
+        run.log_params({names.SWEEP_OVERRIDES_PARAM: job.overrides or "(none)"})
         self._run = run
         _OPEN[:] = [self]
         self._expected = sweep_summary.expected_jobs(config)  # for the line after a signal

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from typing import Any, Iterable, Mapping
 
+from vpcframe.config.schema import result_neutral_keys
 from vpcframe.tracking import names
 from vpcframe.tracking.params import _lookup, flatten_config
 
@@ -18,10 +20,8 @@ MAX_TITLE_LENGTH = 40
 #: Config keys (or prefixes ending in ``.``) that change no result: where things go, how fast
 #: they run, how often they are logged or saved, where they resume from. Not logged as params
 #: (the whole config is the run's ``config.yaml``); reports average over them.
-RESULT_NEUTRAL = ("paths.", "tracking.", "plots.", "hydra.", "resume", "trainer.enable_progress_bar",
-                  "trainer.num_threads", "trainer.ckpt_path", "trainer.checkpoint_every_n_steps",
-                  "trainer.log_every_n_steps", "data.num_workers", "data.feature_batch_size",
-                  "data.eval_batch_size", "extractor.weights_path")
+RESULT_NEUTRAL = ("hydra.", "extractor.weights_path",  # #20: the core's keys are the schema's
+                  *(f"{key}." for key in result_neutral_keys()), *result_neutral_keys())
 #: Config groups whose choice is also a param under the group's name (``strategy: location``):
 #: it sorts before the group's own settings, so MLflow's compare view (which plots the first
 #: three differing params, alphabetically) shows the strategy, not its private settings.
@@ -122,10 +122,8 @@ def session_tags(info: Mapping[str, float]) -> dict[str, str]:
 def parent_tags(run: Any) -> dict[str, str] | None:
     """The tags of the sweep parent of the job's ``run`` (a ``JobRun``); ``None`` outside a sweep
     or when it cannot be read (the job's run then lacks the sweep's tags)."""
-    from vpcframe.tracking.mlflow_run import parent_run_id_from_env
-
     try:
-        parent = parent_run_id_from_env()
+        parent = os.environ.get(names.SWEEP_PARENT_ENV) or None  # #20: no import up to mlflow_run
         return dict(run.client.get_run(parent).data.tags) if parent else None
     except Exception:  # noqa: BLE001 - a label, not a result
         return None

@@ -18,7 +18,7 @@ from vpcframe.api import MetricDisplay, Strategy, StrategyConfig, register
 from vpcframe.plugins import in_process
 from vpcframe.plugins.registry import PluginClashError, get_registry
 from vpcframe.testing import check_entry_point, create_plugin
-from vpcframe.tracking.objective import parse_objective
+from vpcframe.config.objective import parse_objective
 
 
 @dataclass

@@ -55,7 +55,9 @@ def compose_parts(overrides: list[str], outputs: Path, cache: Path) -> RunConfig
     register_configs(get_registry())
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
         cfg = compose(config_name="config", overrides=[
-            *QUICK, *overrides, f"paths.outputs={outputs}", f"paths.cache={cache}"])
+            # the run's model is tested in tests/serving/
+            *QUICK, "tracking.log_model=false", *overrides, f"paths.outputs={outputs}",
+            f"paths.cache={cache}"])
     run = load_run(cfg)
     return dataclasses.replace(run, extractor=CountingExtractor(run.extractor))
 

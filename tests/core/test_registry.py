@@ -54,7 +54,7 @@ def test_the_repository_plugin_distributions_register_from_their_own_distributio
     for pyproject in sorted((REPO / "plugins").glob("*/pyproject.toml")):
         with open(pyproject, "rb") as f:
             project = tomllib.load(f)["project"]
-        for group, names in project["entry-points"].items():
+        for group, names in project.get("entry-points", {}).items():  # a Hydra plugin has none
             for name in names:
                 info = registry.info(group_kind[group], name)
                 assert (info.dist_name, info.ok) == (project["name"], True), (name, info.error)

@@ -162,7 +162,6 @@ def test_damaged_checkpoints_are_never_chosen(tmp_path, caplog):
 def test_resume_of_a_changed_config_says_so(tmp_path, caplog, monkeypatch):
     """``resume=true`` whose config has no checkpoint while another config has one (the
     config changed since the interruption): one line saying so, then a fresh start."""
-    monkeypatch.setattr(checkpoints, "_JOB", None)  # restored after the test
     other = checkpoints.configure_job({"cfg": 1}, tmp_path, None, False, "run-1")
     other.folder.mkdir(parents=True)
     torch.save({"w": torch.zeros(10)}, other.path)

@@ -4,7 +4,8 @@ its bad-input errors, without running a study; and the sweeper found by Hydra's 
 from __future__ import annotations
 
 import pytest
-from hydra_plugins.vpcframe_optuna_sweeper.space import SearchSpaceError, as_override, parse_space
+from hydra.errors import CompactHydraException
+from hydra_plugins.vpcframe_optuna_sweeper.space import as_override, parse_space
 from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 
 
@@ -33,14 +34,18 @@ def test_int_interval_includes_both_ends():
     ("strategy.K=tag(log, choice(1, 2))", "strategy.K: hydra/sweeper=vpc_optuna samples"),
 ])
 def test_a_search_space_optuna_cannot_sample_fails_in_one_line(arg, needle):
-    with pytest.raises(SearchSpaceError) as caught:
+    # Hydra's plugin scan may load the plugin's modules a second time (another class object):
+    # caught through Hydra's base class, checked by name.
+    with pytest.raises(CompactHydraException) as caught:
         parse_space(None, [arg])
+    assert type(caught.value).__name__ == "SearchSpaceError"
     assert str(caught.value).startswith("vpcframe: error: " + needle), str(caught.value)
 
 
 def test_no_search_space_is_an_error():
-    with pytest.raises(SearchSpaceError, match="no search space"):
+    with pytest.raises(CompactHydraException, match="no search space") as caught:
         parse_space(None, ["strategy=location"])
+    assert type(caught.value).__name__ == "SearchSpaceError"
 
 
 def test_trial_values_are_written_back_as_overrides():

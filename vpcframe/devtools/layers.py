@@ -30,7 +30,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("stages", ("vpcframe.stages", "vpcframe.discovery")),
     # Reads a store back through the public names (vpcframe-report, a sweep's report).
     ("report", ("vpcframe.report",)),
-    ("tracking", ("vpcframe.tracking",)),
+    # The run's model, predictions and their reuse (vpcframe-predict, --recompute), beside the
+    # recorder that writes them.
+    ("tracking", ("vpcframe.tracking", "vpcframe.serving")),
     ("pipeline", ("vpcframe.pipeline",)),
     ("app", ("vpcframe.cli", "vpcframe.devtools")),
 )

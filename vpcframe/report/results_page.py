@@ -23,8 +23,7 @@ from hydra.experimental.callback import Callback
 from scipy import stats
 
 from vpcframe.report.runs import ReportError, default_tracking_uri, open_client, select_runs
-from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
-from vpcframe.tracking.names import SWEEP_PARENT_TAG
+from vpcframe.tracking.names import SWEEP_PARENT_ENV, SWEEP_PARENT_TAG
 
 log = logging.getLogger(__name__)
 

@@ -15,7 +15,7 @@ from vpcframe.serving.classes import class_table
 from vpcframe.serving.predictions import write_predictions
 
 if TYPE_CHECKING:
-    from vpcframe.pipeline import ExperimentResult
+    from vpcframe.stages.results import ExperimentResult
     from vpcframe.tracking.mlflow_run import JobRun
 
 log = logging.getLogger(__name__)

@@ -35,9 +35,12 @@ def is_result_neutral(key: str) -> bool:
 
 def job_params(resolved: Mapping[str, Any]) -> dict[str, str]:
     """A job's MLflow params: the :data:`CHOICE_PARAMS` and the flattened resolved config without
-    the :data:`RESULT_NEUTRAL` keys (a strategy's params are its own config's keys only)."""
+    the :data:`RESULT_NEUTRAL` keys (a strategy's params are its own config's keys only;
+    ``class_target.*`` only when ``class_target.n_classes`` is set)."""
     params = {g: str(_lookup(resolved, g)) for g in CHOICE_PARAMS if isinstance(resolved.get(g), Mapping)}
     params.update((k, v) for k, v in flatten_config(resolved).items() if not is_result_neutral(k))
+    if (resolved.get("class_target") or {}).get("n_classes") is None:  # #26's search is off
+        params = {k: v for k, v in params.items() if not k.startswith("class_target.")}
     return params
 
 

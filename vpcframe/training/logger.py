@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from pytorch_lightning.loggers import MLFlowLogger
 from pytorch_lightning.utilities import rank_zero_only
 
@@ -17,6 +19,20 @@ class SharedRunMLFlowLogger(MLFlowLogger):
 
     def __init__(self, tracking_uri: str, run_id: str) -> None:
         super().__init__(tracking_uri=tracking_uri, run_id=run_id, log_model=False)
+
+    @property
+    def experiment(self):  # noqa: D102
+        # Lightning's property calls mlflow.set_tracking_uri, which also sets
+        # $MLFLOW_TRACKING_URI for the whole process: a second run composed in this process
+        # (a notebook, a test) would take this run's store as its tracking.uri. Undo that.
+        before = os.environ.get("MLFLOW_TRACKING_URI")
+        try:
+            return super().experiment
+        finally:
+            if before is None:
+                os.environ.pop("MLFLOW_TRACKING_URI", None)
+            else:
+                os.environ["MLFLOW_TRACKING_URI"] = before
 
     @rank_zero_only
     def log_metrics(self, metrics, step=None) -> None:  # noqa: D102

@@ -15,10 +15,10 @@ import pytest
 
 from tests.plugin_sources import strategy_module
 from vpcframe.api import MetricDisplay, Strategy, StrategyConfig, register
+from vpcframe.config.objective import parse_objective
 from vpcframe.plugins import in_process
 from vpcframe.plugins.registry import PluginClashError, get_registry
 from vpcframe.testing import check_entry_point, create_plugin
-from vpcframe.config.objective import parse_objective
 
 
 @dataclass

@@ -65,7 +65,12 @@ def test_a_persistent_study_stopped_by_sigterm_resumes_with_every_trial_once(tmp
             "hydra.sweeper.n_trials=3"]
     first = start_vpcframe(args, outputs, shared_cache, name="first")
     first.wait_for(r"trial 1: strategy\.K=")
-    time.sleep(2.0)  # inside trial 1's job
+    # Inside trial 1's fit: its stage line "fine-tune" is the next one printed (a fixed sleep
+    # outlasted a whole tiny trial on an idle machine).
+    fits = (first.stdout + first.stderr).count("fine-tune")
+    deadline = time.monotonic() + 300
+    while (first.stdout + first.stderr).count("fine-tune") <= fits and time.monotonic() < deadline:
+        time.sleep(0.05)
     first.proc.send_signal(signal.SIGTERM)
     assert first.finish(timeout=300) == 143, first.stderr[-3000:]
     states = _states(_study(url, "resume"))

@@ -15,7 +15,9 @@ from pathlib import Path
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # Shared types and rules, and the public names of what a run records (read by everyone).
     ("foundation", ("vpcframe", "vpcframe.types", "vpcframe.validation", "vpcframe.geometry",
-                    "vpcframe.storage", "vpcframe.cached_folder", "vpcframe.tracking.names")),
+                    "vpcframe.storage", "vpcframe.cached_folder", "vpcframe.tracking.names",
+                    # masking secrets in anything written or printed (standard library only)
+                    "vpcframe.tracking.redact")),
     ("plugin contracts", ("vpcframe.plugins",)),
     # What the method computes; plugins and the built-ins' helpers.
     ("domain", ("vpcframe.groundtruth", "vpcframe.strategies", "vpcframe.metrics",

@@ -272,13 +272,13 @@ def to_plugin_config(cls: type, config: Any, prefix: str = "",
                kind=getattr(cls, "kind", "plugin"), name=str(config.get("name") or "?"),
                distribution=distribution or _module_distribution(cls))
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(config_class), config)
+        # to_object resolves interpolations (${oc.env:...}): a bad value fails there too
+        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(config_class), config))
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", None) or "?"
         where = f"{prefix}.{key}" if prefix else key
         message = str(exc).splitlines()[0]
         raise ValueError(f"{where}: {message} (config class {config_class.__name__})") from None
-    return OmegaConf.to_object(merged)
 
 
 @functools.lru_cache(maxsize=None)

@@ -38,6 +38,7 @@ from vpcframe.report.table import (
     run_table,
     varying,
 )
+from vpcframe.tracking.redact import redact_uri
 
 #: Artifact folder of the report inside the parent run.
 REPORT_ARTIFACT_DIR = "report"
@@ -144,7 +145,7 @@ def _header(
     lines = [
         "# vpcframe report",
         "",
-        f"- source: {source} at `{tracking_uri}`",
+        f"- source: {source} at `{redact_uri(tracking_uri)}`",  # no credentials in reports
         f"- finished runs: {len(runs)}"
         + (f" ({selection.earlier} from earlier runs, reused by tracking.skip_completed)"
            if selection.earlier else "")

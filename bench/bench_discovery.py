@@ -33,7 +33,9 @@ STRATEGIES = ("location_appearance", "appearance_graph")
 EXPERIMENT = "discovery_bench"
 METRICS = (("partition/n_classes", "classes", "{:.0f}"), ("test/sr_top5", "SR@5", "{:.3f}"),
            ("test/sr_top1", "SR@1", "{:.3f}"), ("test/loc_median_m", "loc. median [m]", "{:.1f}"),
-           ("discovery/ari_prev", "ARI vs previous round", "{:.3f}"))
+           ("discovery/ari_prev", "ARI vs previous round", "{:.3f}"),
+           ("partition/place_purity", "place purity", "{:.3f}"),
+           ("discovery/feature_place_purity", "k-means purity of the descriptors", "{:.3f}"))
 
 
 def vpcframe() -> str:

@@ -27,6 +27,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import datetime as dt
 import json
 import os
 import re
@@ -37,6 +38,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from machine import machine_line
 
 REPO = Path(__file__).resolve().parents[1]
 TRAIN_DATE, TEST_DATE = "2012-03-31", "2012-08-04"
@@ -50,6 +53,33 @@ def make_world(work: Path, images: int) -> Path:
     cfg = SyntheticConfig(preset="default", train_images=images, test_images=images,
                           train_date=TRAIN_DATE, test_date=TEST_DATE)
     return ensure_world(GenerationParams.from_config(cfg), work / "worlds", progress=False)
+
+
+def matched_overrides(root: Path, K: int, epochs: int, job: Path, store: Path) -> list[str]:
+    """vpcframe overrides matching ``bench/peer_script.py``'s settings (strategy, K and seed
+    left to the caller): the NCLT-layout tree at ``root``, outputs under ``job``, ``store``."""
+    return [
+        "dataset=nclt", f"dataset.root={root}", f"dataset.train_date={TRAIN_DATE}",
+        f"dataset.test_date={TEST_DATE}", f"trainer.max_epochs={epochs}", "data.batch_size=32",
+        "data.augment=false", "data.val_fraction=0", "model.optimizer=adamw",
+        "model.backbone_lr_scale=0.1", "plots.enabled=false", "metrics=[sr,nsr]",
+        "trainer.enable_progress_bar=false", f"paths.outputs={job}/outputs",
+        f"tracking.uri=sqlite:///{store}",
+    ]
+
+
+def job_env_and_store(work: Path) -> tuple[dict, Path]:
+    """The environment the benchmarked programs run in (this checkout first on ``PYTHONPATH``,
+    no ``MLFLOW_TRACKING_URI``) and the shared SQLite store ``work/mlflow.db``, its tables
+    created once here (a user's ``outputs/mlflow.db`` exists after the first run)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
+    env.pop("MLFLOW_TRACKING_URI", None)
+    from mlflow.tracking import MlflowClient
+
+    store = work / "mlflow.db"
+    MlflowClient(f"sqlite:///{store}").search_experiments()
+    return env, store
 
 
 def _tree_rss_kb(root_pid: int) -> int:
@@ -79,11 +109,39 @@ def _tree_rss_kb(root_pid: int) -> int:
     return total
 
 
+#: The last :func:`run_measured` call's ``wait4`` counters: involuntary / voluntary context
+#: switches and minor / major page faults of the process and the descendants it waited for.
+LAST_COUNTERS: dict[str, int] = {}
+
+
+def _cpu_jiffies() -> tuple[int, int]:
+    """``(steal, all)`` jiffies of the machine so far (``/proc/stat``'s ``cpu`` line): time the
+    hypervisor gave this VM's CPUs to someone else, which no program here can control."""
+    with open("/proc/stat") as f:
+        fields = [int(x) for x in f.readline().split()[1:]]
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
+def speed_probe() -> float:
+    """Seconds of a fixed compute load (float32 1024² matmuls on all cores): this VM's CPU speed
+    drifts over minutes, by as much as the runs' spread; logged beside each run to tell the
+    machine's drift from the program's."""
+    import torch
+
+    a = torch.randn(1024, 1024, generator=torch.Generator().manual_seed(0))
+    a @ a  # warm
+    t0 = time.perf_counter()
+    for _ in range(40):
+        a @ a
+    return time.perf_counter() - t0
+
+
 def run_measured(cmd: list[str], env: dict, log_path: Path) -> tuple[float, float, float, int]:
     """``(wall seconds, peak tree RSS GiB, CPU seconds, returncode)``; output goes to
     ``log_path``. CPU seconds: user + system time of the process and the descendants it waited
     for (``wait4``'s resource usage), which depends less on other work sharing the machine
-    than the wall time does."""
+    than the wall time does. Its other counters go to :data:`LAST_COUNTERS`."""
+    steal0, all0 = _cpu_jiffies()
     with open(log_path, "w") as log:
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=log_path.parent)
@@ -96,18 +154,31 @@ def run_measured(cmd: list[str], env: dict, log_path: Path) -> tuple[float, floa
             time.sleep(0.1)
         wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
+    LAST_COUNTERS.clear()
+    steal1, all1 = _cpu_jiffies()
+    LAST_COUNTERS.update(nivcsw=usage.ru_nivcsw, nvcsw=usage.ru_nvcsw, minflt=usage.ru_minflt,
+                         majflt=usage.ru_majflt,
+                         steal_pct=round(100 * (steal1 - steal0) / max(1, all1 - all0), 1))
     return wall, peak / 2**20, usage.ru_utime + usage.ru_stime, proc.returncode
 
 
-def vpcframe_stages(text: str, wall: float) -> dict[str, float]:
-    marks = [(m.group(2), float(m.group(3))) for m in STAGE_LINE.finditer(text)]
-    done = re.search(r"done in (\d+)s", text)
-    end = float(done.group(1)) if done else None
-    out = {}
-    for (name, t), nxt in zip(marks, marks[1:] + [("end", end)]):
-        if nxt[1] is not None:
-            out[name] = nxt[1] - t
-    out["outside the stages"] = wall - (end or 0.0)
+def vpcframe_stages(text: str, wall: float, started: float) -> dict[str, float]:
+    """Seconds per stage from the log's timestamps (ms resolution): ``start-up`` (process start
+    at epoch ``started`` to the first stage line), each stage to the next, the last to the
+    ``done in`` line, ``after`` (to the process's end, ``wall`` after ``started``)."""
+    def stamp(line: str) -> float:
+        return dt.datetime.strptime(line[1:24], "%Y-%m-%d %H:%M:%S,%f").timestamp()
+
+    marks = [(m.group(2), stamp(line)) for line in text.splitlines()
+             if line.startswith("[") and (m := STAGE_LINE.search(line))]
+    done = next((stamp(line) for line in text.splitlines()
+                 if line.startswith("[") and re.search(r"done in \d+s", line)), None)
+    if not marks or done is None:
+        return {"outside the stages": wall}
+    out = {"start-up": marks[0][1] - started}
+    for (name, t), (_, nxt) in zip(marks, marks[1:] + [("end", done)]):
+        out[name] = nxt - t
+    out["after"] = started + wall - done
     return out
 
 
@@ -131,14 +202,8 @@ def main() -> None:
     t0 = time.perf_counter()
     root = make_world(args.work, args.images)
     print(f"world at {root} ({time.perf_counter() - t0:.0f}s)", flush=True)
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
-    env.pop("MLFLOW_TRACKING_URI", None)
+    env, store = job_env_and_store(args.work)
     vpc_bin = [args.python, "-c", "from vpcframe.cli.app import main; main()"]
-    store = args.work / "mlflow.db"
-    from mlflow.tracking import MlflowClient
-
-    MlflowClient(f"sqlite:///{store}").search_experiments()  # creates the tables once
     results: list[dict] = []
     load_before = os.getloadavg()
     for r in range(args.rounds):
@@ -154,16 +219,11 @@ def main() -> None:
                            "--strategy", strategy, "--K", str(args.K), "--epochs", str(args.epochs),
                            "--seed", str(seed), "--out", str(job / "result.json")]
                 else:
-                    cmd = vpc_bin + [
-                        "dataset=nclt", f"dataset.root={root}", f"dataset.train_date={TRAIN_DATE}",
-                        f"dataset.test_date={TEST_DATE}", f"strategy={strategy}", f"strategy.K={args.K}",
-                        f"trainer.max_epochs={args.epochs}", "data.batch_size=32", "data.augment=false",
-                        "data.val_fraction=0", "model.optimizer=adamw", "model.backbone_lr_scale=0.1",
-                        f"seed={seed}", "plots.enabled=false", "metrics=[sr,nsr]",
-                        "trainer.enable_progress_bar=false", f"paths.outputs={job}/outputs",
-                        f"tracking.uri=sqlite:///{store}",
-                        f"hydra.run.dir={job}/run",
-                    ]
+                    cmd = vpc_bin + matched_overrides(root, args.K, args.epochs, job, store) + [
+                        f"strategy={strategy}", f"strategy.K={args.K}", f"seed={seed}",
+                        f"hydra.run.dir={job}/run"]
+                probe = speed_probe()
+                started = time.time()
                 wall, rss, cpu, rc = run_measured(cmd, env, job / "log.txt")
                 text = (job / "log.txt").read_text()
                 if rc != 0:
@@ -174,11 +234,13 @@ def main() -> None:
                     stages, sr5 = res["stages"], res["sr_top5"]
                     stages["outside the stages"] = wall - sum(stages.values())
                 else:
-                    stages = vpcframe_stages(text, wall)
+                    stages = vpcframe_stages(text, wall, started)
                     metrics = json.loads(next((job / "run").glob("metrics.json")).read_text())
                     sr5 = metrics["test/sr_top5"]
                 row = {"round": r, "seed": seed, "strategy": strategy, "who": who, "wall": wall,
-                       "cpu": cpu, "rss_gib": rss, "sr5": sr5, "stages": stages}
+                       "cpu": cpu, "rss_gib": rss, "sr5": sr5, "stages": stages,
+                       "counters": dict(LAST_COUNTERS), "load1": os.getloadavg()[0],
+                       "probe_s": probe}
                 results.append(row)
                 print(json.dumps(row), flush=True)
     load_after = os.getloadavg()
@@ -192,6 +254,34 @@ def _mean_std(values: list[float]) -> str:
     return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
 
 
+def spread_lines(args, results) -> list[str]:
+    """Spread (max / min wall) of each program over the rounds that ran the same seed, the
+    per-stage median seconds, and the context switches and page faults beside them."""
+    lines = ["Spread over identical runs (same strategy and seed; max / min wall; target "
+             "≤ 1.10 for vpcframe) and medians over those runs:", "",
+             "| strategy | seed | program | runs | wall s min–max | spread | median stages s "
+             "| involuntary ctx switches | page faults (minor) | CPU steal % | speed probe s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    keys = sorted({(x["strategy"], x["seed"], x["who"]) for x in results})
+    for strategy, seed, who in keys:
+        runs = [x for x in results if (x["strategy"], x["seed"], x["who"]) == (strategy, seed, who)]
+        if len(runs) < 2:
+            continue
+        walls = [x["wall"] for x in runs]
+        names = list(runs[0]["stages"])
+        stages = ", ".join(f"{n} {statistics.median(x['stages'].get(n, 0.0) for x in runs):.0f}"
+                           for n in names)
+        ctx = [x.get("counters", {}).get("nivcsw", 0) for x in runs]
+        flt = [x.get("counters", {}).get("minflt", 0) for x in runs]
+        steal = [x.get("counters", {}).get("steal_pct", 0.0) for x in runs]
+        probe = [x.get("probe_s", float("nan")) for x in runs]
+        lines.append(f"| {strategy} | {seed} | {who} | {len(runs)} | {min(walls):.0f}–{max(walls):.0f} "
+                     f"| {max(walls) / min(walls):.2f} | {stages} | {min(ctx)}–{max(ctx)} "
+                     f"| {min(flt)}–{max(flt)} | {min(steal):.1f}–{max(steal):.1f} "
+                     f"| {min(probe):.2f}–{max(probe):.2f} |")
+    return lines + [""] if len(lines) > 3 else []
+
+
 def write_report(args, results, load_before, load_after) -> None:
     lines = [
         "# End to end: vpcframe vs a plain script (`bench/bench_end_to_end.py`)",
@@ -201,7 +291,8 @@ def write_report(args, results, load_before, load_after) -> None:
         "val split, AdamW (backbone 0.1× lr), EfficientNet-Lite0 at 128², metrics SR "
         f"and NSR, no plots; cold caches for both. {args.rounds} round(s), order alternating, "
         f"seeds {' '.join(map(str, args.seeds))} (one a round, the same on both sides). "
-        f"Load average before/after: {load_before[0]:.1f} / {load_after[0]:.1f} (2 cores).",
+        f"Load average before/after: {load_before[0]:.1f} / {load_after[0]:.1f}. "
+        f"{machine_line()}.",
         "",
         "| strategy | round | seed | script wall s | vpcframe wall s | wall ratio | CPU ratio "
         "| script peak RSS GiB | vpcframe peak RSS GiB | RSS ratio | script SR@5 | vpcframe SR@5 |",
@@ -232,6 +323,7 @@ def write_report(args, results, load_before, load_after) -> None:
               "streams, so only the spread over seeds says whether a difference is noise):", "",
               "| strategy | script SR@5 | vpcframe SR@5 | difference |", "|---|---|---|---|",
               *quality, "",
+              *spread_lines(args, results),
               "Per-stage seconds (round 0):", ""]
     for x in results:
         if x["round"] == 0:

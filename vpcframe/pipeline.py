@@ -20,6 +20,7 @@ import pytorch_lightning as pl
 
 from vpcframe.config.run import RunConfig
 from vpcframe.discovery.descriptors import backbone_state, checkpoint_descriptors
+from vpcframe.discovery.diagnostics import round_diagnostics
 from vpcframe.plugins.contracts import EvalContext
 from vpcframe.stages.evaluate import predict_test_logits, score
 from vpcframe.stages.finetune import apply_num_threads, build_classifier, fine_tune, make_datamodule
@@ -114,13 +115,16 @@ def run_rounds(run: RunConfig, sessions: SessionPair, features: np.ndarray | Non
             log.info("round %d/%d: descriptors from %s", index, n_rounds, previous)
             features, record = checkpoint_descriptors(
                 run.extractor, _require(previous, index - 1), train, run.cache_dir,
-                batch_size=cfg.data.feature_batch_size, num_workers=cfg.data.num_workers)
+                batch_size=cfg.data.feature_batch_size, num_workers=cfg.data.num_workers,
+                engine=cfg.trainer.inference_engine)
         partition = partition_training(run.strategy, train.poses, features, run.seed)
         on_stage("ground truth", note)
         truth = label_test_images(match, partition.labels)
         log.info("round %d/%d: %d classes; ground truth: %d valid, %d invalid test images",
                  index, n_rounds, partition.n_classes, truth.n_valid, truth.n_invalid)
-        recorder.partitioned(index, partition, truth, record)
+        diagnostics = round_diagnostics(train.poses, partition.labels, cfg.gt,
+                                        features if n_rounds > 1 else None, run.seed)
+        recorder.partitioned(index, partition, truth, record, diagnostics)
         if truth.n_valid == 0:
             raise RuntimeError("no test image has a valid ground truth (check gt.max_distance_m "
                                "and gt.max_heading_deg)")
@@ -175,7 +179,8 @@ def _appearance_features(run: RunConfig, train: Session) -> np.ndarray | None:
 
     return compute_descriptors(run.extractor, train, run.cache_dir,
                                batch_size=run.config.data.feature_batch_size,
-                               num_workers=run.config.data.num_workers)
+                               num_workers=run.config.data.num_workers,
+                               engine=run.config.trainer.inference_engine)
 
 
 def _data_info(train: Session, test: Session) -> dict[str, float]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import platform
 import re
 import subprocess
 from pathlib import Path
@@ -75,8 +76,12 @@ def test_smoke_run_tracks_params_metrics_tags_and_artifacts(smoke_run):
     assert run.info.run_name == f"location K={params['strategy.K']} seed=0"
 
     metrics = run.data.metrics
-    for key in SPEC_TEST_METRICS + ["partition/n_classes"]:
+    for key in SPEC_TEST_METRICS + ["partition/n_classes", "partition/place_purity"]:
         assert key in metrics, key
+    assert 0 <= metrics["partition/place_purity"] <= 1
+    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
+        # the job's process keeps freed buffers mapped (trainer.allocator=auto)
+        assert "trainer.allocator=auto: glibc keeps freed buffers mapped" in proc.stdout
     printed = printed_metrics(proc.stdout)
     assert set(SPEC_TEST_METRICS) <= set(printed)
     for key, value in printed.items():

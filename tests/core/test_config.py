@@ -82,6 +82,16 @@ def test_experiment_presets_compose(experiment):
     assert cfg.strategy.name
 
 
+@pytest.mark.parametrize("arm,warm,epochs", [("cold", False, 1), ("warm_start", True, 1),
+                                             ("epochs3", False, 3)])
+def test_discovery_study_arms_compose(arm, warm, epochs):
+    cfg = compose_config(["experiment=discovery_study", f"discovery_arm={arm}",
+                          "strategy=appearance_graph"])
+    assert cfg.discovery.rounds == 3 and cfg.class_target.n_classes == 50
+    assert cfg.discovery.warm_start is warm and cfg.trainer.max_epochs == epochs
+    assert cfg.strategy.name == "appearance_graph" and cfg.tracking.skip_completed
+
+
 def test_wrong_type_and_unknown_key_fail_at_composition():
     with pytest.raises(ConfigCompositionException, match="strategy.K"):
         compose_config(["strategy.K=many"])

@@ -15,10 +15,12 @@ from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
 from vpcframe.discovery.descriptors import FineTunedBackbone, backbone_state
+from vpcframe.discovery.diagnostics import place_purity
 from vpcframe.features.cache import compute_descriptors
 from vpcframe.features.extract import extract_descriptors
 from vpcframe.plugins.registry import get_registry
 from vpcframe.testing import console_script
+from vpcframe.types import Poses
 
 pytestmark = pytest.mark.slow
 
@@ -79,6 +81,20 @@ def test_two_rounds_are_logged_as_history_with_two_partitions(two_runs, tmp_path
                    if m.step == r][0]
         assert table["label"].nunique() == classes
     assert pd.read_csv(local / "partition.csv").equals(tables[1])
+    # Place purity of each round, as logged, is that of the round's partition.csv under the
+    # run's ground-truth bounds; the descriptors' k-means purity is logged for both rounds.
+    purity = {m.step: m.value for m in client.get_metric_history(run.info.run_id,
+                                                                 "partition/place_purity")}
+    for r, table in enumerate(tables, start=1):
+        poses = Poses(table["utime"].to_numpy(np.int64), table[["x", "y"]].to_numpy(float),
+                      table["yaw"].to_numpy(float))
+        expected = place_purity(poses, table["label"].to_numpy(),
+                                float(run.data.params["gt.max_distance_m"]),
+                                float(run.data.params["gt.max_heading_deg"]))
+        assert purity[r] == pytest.approx(expected["place_purity"], abs=1e-9), r
+    features = client.get_metric_history(run.info.run_id, "discovery/feature_place_purity")
+    assert sorted(m.step for m in features) == [1, 2]
+    assert all(0 <= m.value <= 1 for m in features)
     assert (local / "plots" / "discovery.png").stat().st_size > 5000
     assert len(pd.read_csv(local / "discovery.csv")) == 2
 

@@ -21,6 +21,7 @@ from vpcframe.config.schema import (
     TrainerConfig,
 )
 from vpcframe.discovery.descriptors import backbone_state
+from vpcframe.discovery.diagnostics import place_purity
 from vpcframe.features.cache import compute_descriptors
 from vpcframe.pipeline import initial_classifier, run_rounds
 from vpcframe.plugins.registry import get_registry
@@ -36,10 +37,12 @@ class Recorder(RunRecorder):
     def __init__(self, job_dir: Path, rounds: int):
         super().__init__(job_dir, None, PlotsConfig(enabled=False), rounds)
         self.calls: list[tuple[str, int]] = []
+        self.diagnostics: list[dict | None] = []
 
-    def partitioned(self, index, partition, truth, descriptors):
+    def partitioned(self, index, partition, truth, descriptors, diagnostics=None):
         self.calls.append(("partitioned", index))
-        super().partitioned(index, partition, truth, descriptors)
+        self.diagnostics.append(diagnostics)
+        super().partitioned(index, partition, truth, descriptors, diagnostics)
 
     def evaluated(self, result):
         self.calls.append(("evaluated", result.index))
@@ -94,6 +97,11 @@ def test_two_rounds_repartition_with_round_one_checkpoint_deterministically(tmp_
     assert hooks.calls == [("partitioned", 1), ("evaluated", 1), ("partitioned", 2),
                            ("evaluated", 2)]
     first, second = results
+    for r, logged in zip(results, hooks.diagnostics):  # each round's own partition, measured
+        expected = place_purity(sessions.train.poses, r.partition.labels,
+                                run.config.gt.max_distance_m, run.config.gt.max_heading_deg)
+        assert logged["partition/place_purity"] == expected["place_purity"]
+        assert 0.0 <= logged["discovery/feature_place_purity"] <= 1.0
     assert first.descriptors is None
     assert Path(second.descriptors["checkpoint"]) == first.fit.checkpoint
     assert first.fit.checkpoint.is_relative_to(tmp_path / "job1" / "rounds" / "1")

@@ -70,10 +70,15 @@ class Browser:
 
     def read(self, url: str, expect: str, tries: int = 3) -> list[str]:
         """The visible text of ``url`` once it shows ``expect`` (a slow server: tried again)."""
+        return visible_text(self.read_dom(url, expect, tries))
+
+    def read_dom(self, url: str, expect: str, tries: int = 3) -> str:
+        """The rendered DOM (HTML) of ``url`` once its visible text shows ``expect``."""
         for _ in range(tries):
-            lines = visible_text(self._run(url, "--dump-dom", size="1600,2400"))
+            page = self._run(url, "--dump-dom", size="1600,2400")
+            lines = visible_text(page)
             if expect in lines:
-                return lines
+                return page
         raise AssertionError(f"{url} never showed {expect!r}; last text: {lines[:80]}")
 
     def screenshot(self, url: str, path: Path, size: str = "1600,1000") -> Path:

@@ -15,7 +15,7 @@ import subprocess
 import urllib.parse
 
 import pytest
-from browser import Browser, UiServer, chromium_binary
+from browser import Browser, UiServer, chromium_binary, visible_text
 from mlflow.tracking import MlflowClient
 from PIL import Image
 from report_checks import assert_real_png
@@ -78,25 +78,37 @@ def test_the_parent_run_page_shows_table1_with_every_strategy_and_the_headline_m
 
 
 def test_the_compare_view_of_the_sweep_shows_readable_names_and_no_noise(resumed_table1):
-    server, browser, client, parent_id, _ = resumed_table1
+    server, browser, client, parent_id, root = resumed_table1
     note = client.get_run(parent_id).data.tags[names.NOTE_TAG]
     (link,) = re.findall(r"\((#/compare-runs[^)]*)\)", note)  # the description links to it
     query = urllib.parse.urlsplit(link[1:]).query
     runs = json.loads(urllib.parse.parse_qs(query)["runs"][0])
     assert len(runs) == 4  # the two reused runs and the two that ran now
-    lines = browser.read(server.url + link, "Parameters")
+    page = browser.read_dom(server.url + link, "Parameters")
+    lines = visible_text(page)
     names_ = {client.get_run(run).info.run_name for run in runs}
     assert names_ == {f"{s} K=50 seed=0" for s in PAPER} and names_ <= set(lines)
     plotted = lines[lines.index("Parameters:") + 1: lines.index("Clear All")]
     assert "strategy" in plotted  # the parallel coordinates plot the strategy first, ...
     assert plotted[plotted.index("Metrics:") + 1] == "partition/n_classes"  # ... against #Class
-    assert "test/loc_median_m" in lines and "test/loss" in lines  # metrics in key order
+    # The metrics table lists every metric of the runs once, in key order; MLflow renders it as
+    # a virtualized grid (45 px rows in a 300 px window), so only its first rows are in the DOM.
+    logged = sorted(set().union(*(client.get_run(run).data.metrics for run in runs)))
+    table = lines[lines.index("Show diff only", lines.index("Metrics")) + 1:]
+    shown = table[:next(i for i, line in enumerate(table) if line not in logged)]
+    assert len(shown) >= 10 and shown == logged[:len(shown)], (shown, logged)
+    assert "test/loc_median_m" in shown  # the headline metrics come first after partition/*
+    heights = re.findall(r"innerScrollContainer[^>]*?height: (\d+)px", page)
+    assert str(45 * len(logged)) in heights, (len(logged), heights)  # one row per metric, no more
+    assert {"test/loss", "test/sr_top5"} <= set(logged) and "epoch" not in logged
     params_and_metrics = lines[lines.index("Parameters"): lines.index("Artifacts")]
     for noise in ("data/train_camera", "data/test_images", "system/test_n_decoded", "epoch",
                   "paths.outputs", "tracking.uri", "trainer.num_threads"):
         assert noise not in params_and_metrics
     tags = lines[lines.index("Tags"):]
     assert "data/train_camera" in tags and "system/test_n_decoded" in tags  # tags instead
+    shot = browser.screenshot(server.url + link, root / "compare_runs.png", size="1600,2000")
+    _keep(assert_real_png(shot) or shot)
 
 
 def test_the_shared_view_groups_the_sweeps_runs_by_strategy(resumed_table1):

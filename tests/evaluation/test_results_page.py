@@ -32,13 +32,14 @@ def _sweep(tmp_path, env):
 def _check_page(text: str) -> None:
     assert "## World `tiny`" in text
     assert "| classes (target) | strategy | seeds | #classes | SR@1 % | SR@5 % | NSR@1 % | loss " \
-           "| loc. median m | loc. ≤ 10 m % |" in text
+           "| loc. median m | loc. ≤ 10 m % | place purity % |" in text
     for arm in ("time", "location"):
         assert re.search(rf"^\| 20 \| {arm} \| 2 \| 20\.0 ± 0\.0 \| [\d.]+ ± [\d.]+ \|", text, re.M), arm
     assert re.search(rf"^\| tiny \| 20 \| location beats time \| [-+][\d.]+ \[[-+][\d.]+, "
                      rf"[-+][\d.]+\] \(2 seeds\) \| {VERDICT} \|$", text, re.M), text
     assert "## Discovery rounds vs one round, at equal class counts" in text
     assert re.search(r"\*\*Compute\*\*: the runs took [\d.]+ (min|h) in total", text)
+    assert re.search(r"The sweep took [\d.]+ (min|h) wall-clock", text), text
     assert "![SR@5, tiny](RESULTS_tiny.png)" in text
 
 
@@ -120,3 +121,102 @@ def test_claims_are_judged_from_the_interval_of_the_paired_difference():
     assert "| w | 50 | location beats time | +5.3 [" in table and "**reproduced**" in table
     # A claim whose arms did not run is left out, not guessed.
     assert "time_appearance" not in table
+
+
+def test_changed_arms_are_judged_against_the_plain_arm_of_the_same_strategy():
+    import pandas as pd
+
+    from vpcframe.report.results_page import arm_changes_table
+
+    def arm(name, strategy, warm, epochs, base):
+        return [{"world": "w", "target": 50.0, "strategy": strategy, "rounds": 3, "warm": warm,
+                 "epochs": epochs, "arm": name, "seed": float(seed), "sr_top5": base + seed % 2}
+                for seed in range(3)]
+
+    runs = pd.DataFrame(arm("la ×3, 1 ep", "la", False, 1, 60) + arm("la ×3 warm, 1 ep", "la", True, 1, 70)
+                        + arm("la ×3, 3 ep", "la", False, 3, 55) + arm("ag ×3, 1 ep", "ag", False, 1, 50))
+    table = arm_changes_table(runs)
+    assert re.search(r"^\| w \| 50 \| la ×3 warm, 1 ep beats la ×3, 1 ep \| \+10\.0 \[\+10\.0, "
+                     r"\+10\.0\] \(3 seeds\) \| \*\*reproduced\*\* \|$", table, re.M), table
+    assert "| la ×3, 3 ep beats la ×3, 1 ep | -5.0 [-5.0, -5.0] (3 seeds) | **reversed** |" in table
+    assert "ag" not in table  # one arm only: nothing to compare
+    assert arm_changes_table(runs[runs["strategy"] == "ag"]) == ""
+
+
+def test_rounds_are_tabulated_from_a_real_stores_metric_histories(tmp_path):
+    """Two seeds of a 3-round run and one 1-round run, logged into a real SQLite store: the
+    round-by-round table has one row per round with the mean over seeds, and the 1-round run
+    is not in it; sweep parents give the wall-clock line."""
+    from vpcframe.report.results_page import (
+        load_round_history,
+        load_runs,
+        results_page,
+        rounds_claims_table,
+        rounds_table,
+        sweep_wall_hours,
+    )
+
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    client = MlflowClient(uri)
+    experiment = client.create_experiment("leaderboard")
+    for seed, rounds in ((0, 3), (1, 3), (0, 1)):
+        run = client.create_run(experiment)
+        run_id = run.info.run_id
+        for key, value in {"strategy.name": "location_appearance", "discovery.rounds": rounds,
+                           "seed": seed, "dataset.preset": "w", "class_target.n_classes": 50,
+                           "trainer.max_epochs": 1}.items():
+            client.log_param(run_id, key, value)
+        for r in range(1, rounds + 1):
+            step = 0 if rounds == 1 else r
+            client.log_metric(run_id, "test/sr_top5", 0.5 + 0.1 * r + 0.01 * seed, step=step)
+            client.log_metric(run_id, "partition/n_classes", 50, step=step)
+            client.log_metric(run_id, "partition/place_purity", 0.9 - 0.1 * r, step=step)
+            if rounds > 1:
+                client.log_metric(run_id, "discovery/feature_place_purity", 0.5, step=r)
+            if r > 1:
+                client.log_metric(run_id, "discovery/ari_prev", 0.8, step=r)
+        client.set_terminated(run_id)
+    parent = client.create_run(experiment, tags={names.SWEEP_PARENT_TAG: "true"})
+    client.set_terminated(parent.info.run_id, end_time=parent.info.start_time + 1_800_000)
+
+    runs = load_runs(uri, "leaderboard")
+    assert sorted(runs["arm"]) == ["location_appearance", "location_appearance ×3",
+                                   "location_appearance ×3"]
+    history = load_round_history(uri, runs)
+    assert sorted(history["round"]) == [1, 1, 2, 2, 3, 3]
+    table = rounds_table(history)
+    assert re.search(r"^\| w \| 50 \| location_appearance ×3 \| 2 \| 2 \| 70\.5 ± [\d.]+ \| "
+                     r"50\.0 ± 0\.0 \| 70\.0 ± 0\.0 \| 50\.0 ± 0\.0 \| 0\.800 ± 0\.000 \|$",
+                     table, re.M), table
+    assert re.search(r"^\| w \| 50 \| location_appearance ×3 \| 1 \| 2 \| .* \| – \|$", table, re.M)
+    assert sweep_wall_hours(uri, "leaderboard") == (pytest.approx(0.5), 1)
+
+    # round 3 against round 1 of the same runs: +0.2 on both seeds, a zero-width interval
+    claims = rounds_claims_table(history)
+    assert re.search(r"^\| w \| 50 \| location_appearance ×3 \| round 3 beats round 1 \| "
+                     r"\+20\.0 \[\+20\.0, \+20\.0\] \(2 seeds\) \| \*\*reproduced\*\* \|$",
+                     claims, re.M), claims
+
+    page = results_page(runs, tmp_path / "RESULTS.md", "test", history,
+                        sweep_wall_hours(uri, "leaderboard"))
+    text = page.read_text()
+    assert "### Round by round" in text and "The sweep took 30.0 min wall-clock." in text
+    assert "![SR@5 by round, w](RESULTS_rounds_w.png)" in text
+    assert_real_png(tmp_path / "RESULTS_rounds_w.png")
+    assert "round 3 beats round 1" in text
+
+    # Arms that differ in warm start and epochs are told apart.
+    run = client.create_run(experiment)
+    for key, value in {"strategy.name": "location_appearance", "discovery.rounds": 3, "seed": 0,
+                       "dataset.preset": "w", "class_target.n_classes": 50,
+                       "discovery.warm_start": True, "trainer.max_epochs": 3}.items():
+        client.log_param(run.info.run_id, key, value)
+    client.log_metric(run.info.run_id, "test/sr_top5", 0.5, step=3)
+    client.set_terminated(run.info.run_id)
+    arms = set(load_runs(uri, "leaderboard")["arm"])
+    assert arms == {"location_appearance, 1 ep", "location_appearance ×3, 1 ep",
+                    "location_appearance ×3 warm, 3 ep"}, arms
+    text = results_page(load_runs(uri, "leaderboard"), tmp_path / "RESULTS.md", "test").read_text()
+    assert "### Changed arms against the plain arm" in text
+    assert "| w | 50 | location_appearance ×3 warm, 3 ep beats location_appearance ×3, 1 ep | " \
+           "-30.0 (1 seed, no interval) | **not reproduced** |" in text, text

@@ -6,13 +6,13 @@ import os
 import re
 import signal
 import subprocess
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from mlflow.tracking import MlflowClient
 
 from vpcframe.testing import console_script
+from vpcframe.testing.console import wait_until
 
 VPCFRAME = console_script("vpcframe")
 
@@ -36,19 +36,12 @@ class Job:
     def stderr(self) -> str:
         return self.err_path.read_text(errors="replace")
 
-    def wait_for(self, pattern: str, timeout: float = 300.0) -> None:
-        """Block until ``pattern`` (a regex) appears in the job's stdout."""
-        deadline = time.monotonic() + timeout
+    def wait_for(self, pattern: str, timeout: float = 300.0, interval: float = 0.1) -> None:
+        """Block until ``pattern`` (a regex) appears in the job's stdout (polled every
+        ``interval`` seconds)."""
         rx = re.compile(pattern, flags=re.M)
-        while time.monotonic() < deadline:
-            if rx.search(self.stdout):
-                return
-            if self.proc.poll() is not None:
-                raise AssertionError(f"job ended (rc={self.proc.returncode}) before {pattern!r}:\n"
-                                     f"{self.stdout[-3000:]}\n{self.stderr[-3000:]}")
-            time.sleep(0.1)
-        self.proc.kill()
-        raise AssertionError(f"{pattern!r} not seen within {timeout} s:\n{self.stdout[-3000:]}")
+        wait_until(lambda: bool(rx.search(self.stdout)), timeout, repr(pattern), self.proc,
+                   interval=interval, details=lambda: f"{self.stdout[-3000:]}\n{self.stderr[-3000:]}")
 
     def finish(self, timeout: float = 300.0) -> int:
         try:

@@ -65,14 +65,20 @@ def test_signal_ends_run_killed_and_marks_job(tmp_path, warm_cache, case, signum
 
 
 def test_ctrl_c_twice_during_fit_still_ends_the_run(tmp_path, warm_cache):
-    """Issue #27 item 6: the second Ctrl-C, 0.3 s after the first, exits at once (130), yet
-    the run is ended KILLED with an end time and the folder marked (a bounded last write)."""
+    """Issue #27 item 6: a second Ctrl-C while the first one's stop is under way exits at once
+    (130), yet the run is ended KILLED with an end time and the folder marked (a bounded last
+    write).
+
+    The second signal is sent once the first one's handler has run (its log line is out): two
+    signals sent while the main thread is inside one long native call (a convolution on a busy
+    machine) reach Python's handler as one, which is an ordinary first Ctrl-C."""
     outputs = tmp_path / "outputs"
     job = start([*TINY, *QUICK_FIT], outputs, warm_cache)
     job.wait_for(r"Loading `train_dataloader`")
     time.sleep(2.0)
     job.send(signal.SIGINT)
-    time.sleep(0.3)
+    job.wait_for(r"SIGINT received: stopping at the end of this training batch", timeout=60,
+                 interval=0.02)
     job.send(signal.SIGINT)
     t0 = time.monotonic()
     assert job.finish(timeout=60) == 130, job.stderr[-3000:]

@@ -4,10 +4,12 @@ called ``conftest`` would be ambiguous with the other test folders' conftest fil
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 from pathlib import Path
 
 from vpcframe.testing import console_script
+from vpcframe.testing.console import wait_until
 
 VPCFRAME = console_script("vpcframe")
 
@@ -51,19 +53,16 @@ class Started:
 
     def wait_for(self, pattern: str, timeout: float = 600.0) -> None:
         """Block until the regex ``pattern`` appears in stdout or stderr."""
-        import re
-        import time
+        rx = re.compile(pattern, flags=re.M)
+        wait_until(lambda: bool(rx.search(self.stdout) or rx.search(self.stderr)), timeout,
+                   repr(pattern), self.proc, details=self.tails)
 
-        deadline, rx = time.monotonic() + timeout, re.compile(pattern, flags=re.M)
-        while time.monotonic() < deadline:
-            if rx.search(self.stdout) or rx.search(self.stderr):
-                return
-            if self.proc.poll() is not None:
-                raise AssertionError(f"ended (rc={self.proc.returncode}) before {pattern!r}:\n"
-                                     f"{self.stdout[-3000:]}\n--- stderr ---\n{self.stderr[-3000:]}")
-            time.sleep(0.2)
-        self.proc.kill()
-        raise AssertionError(f"{pattern!r} not seen in {timeout} s:\n{self.stdout[-3000:]}")
+    def wait_until(self, predicate, what: str, timeout: float = 600.0) -> None:
+        """Block until ``predicate()``; fails if the process ends first."""
+        wait_until(predicate, timeout, what, self.proc, details=self.tails)
+
+    def tails(self) -> str:
+        return f"{self.stdout[-3000:]}\n--- stderr ---\n{self.stderr[-3000:]}"
 
     def finish(self, timeout: float = 900.0) -> int:
         try:

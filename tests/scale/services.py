@@ -21,6 +21,8 @@ import urllib.request
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from vpcframe.testing.console import wait_until
+
 _APT_UPDATED = False
 
 
@@ -56,15 +58,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def _wait(predicate, timeout: float, what: str, interval: float = 0.5) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(interval)
-    raise TimeoutError(f"{what} not ready after {timeout:.0f} s")
 
 
 def _stop_pid(pid: int, timeout: float = 30.0) -> None:
@@ -138,7 +131,7 @@ def _start_munged() -> int | None:
         _run(["mungekey", "-c"])
     _run(["install", "-d", "-o", "munge", "-g", "munge", "-m", "0755", "/run/munge"])
     _run(["runuser", "-u", "munge", "--", "/usr/sbin/munged"])
-    _wait(_munge_works, 30, "munged")
+    wait_until(_munge_works, 30, "munged", interval=0.5)
     return _read_pid(Path("/run/munge/munged.pid"))
 
 
@@ -205,7 +198,7 @@ def start_slurm(folder: Path, timeout: float = 120) -> SlurmCluster:
                                  env=env, timeout=20)
             return out.returncode == 0 and out.stdout.strip() == "idle"
 
-        _wait(idle, timeout, "the SLURM node (sinfo says idle)")
+        wait_until(idle, timeout, "the SLURM node (sinfo says idle)", interval=0.5)
     except BaseException:
         cluster.stop()
         raise
@@ -303,7 +296,7 @@ def start_mlflow_server(timeout: float = 300) -> MlflowServer:
                 raise RuntimeError("mlflow server exited:\n" + server.log_path.read_text()[-3000:])
             return _healthy(server.uri + "/health")
 
-        _wait(up, timeout, f"mlflow server at {server.uri}", interval=1.0)
+        wait_until(up, timeout, f"mlflow server at {server.uri}", interval=1.0)
     except BaseException:
         server.stop()
         raise

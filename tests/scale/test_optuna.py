@@ -133,15 +133,26 @@ def test_a_pruned_trial_is_pruned_in_optuna_and_tagged_in_mlflow(tmp_path, share
     assert "pruned at epoch 0" in proc.stdout + proc.stderr
 
 
-def test_joblib_keeps_two_trials_in_flight(tmp_path, shared_cache):
+def test_a_new_trial_starts_as_soon_as_one_ends_not_per_batch(tmp_path, shared_cache):
+    """Two trials in flight through joblib, trial 0 made 45 s slower (pause_callback.SlowJob):
+    trial 2 is asked as soon as trial 1 ends, while trial 0, the slowest of the first two, still
+    runs (a per-batch sweeper would wait for it). Read back from the study's and MLflow's times."""
+    import os
+    from pathlib import Path
+
     outputs = tmp_path / "outputs"
+    env = {**os.environ, "SLOW_JOB_0": "45", "PYTHONPATH": os.pathsep.join(
+        filter(None, [str(Path(__file__).parent), os.environ.get("PYTHONPATH")]))}
     args = [*OVER_K, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "hydra.sweeper.n_jobs=2",
-            "hydra.sweeper.n_trials=3", "trainer.num_threads=1"]
-    check(run_vpcframe(args, outputs, shared_cache))
+            "hydra.sweeper.n_trials=3", "trainer.num_threads=1",
+            "+hydra.callbacks.slow._target_=pause_callback.SlowJob"]
+    check(run_vpcframe(args, outputs, shared_cache, env=env))
     sweep = only_sweep(f"sqlite:///{outputs}/mlflow.db")
     assert_all_finished(sweep, 3)
-    runs = sorted(sweep.children, key=lambda r: r.info.start_time)
-    # two ran at once, and the third started when the first ended, before the second ended
-    assert runs[1].info.start_time < runs[0].info.end_time
-    first_end = min(r.info.end_time for r in runs[:2])
-    assert runs[2].info.start_time >= first_end - 1000
+    (sweep_dir,) = sweep_dirs(outputs)
+    t0, t1, t2 = _study(f"sqlite:///{sweep_dir / 'optuna.db'}", "vpc_optuna").trials
+    assert t1.datetime_start < t0.datetime_complete  # 0 and 1 in flight together
+    assert t1.datetime_complete < t0.datetime_complete  # the fast one ended first
+    assert t1.datetime_complete <= t2.datetime_start < t0.datetime_complete  # n_jobs kept, no batch
+    runs = {Path(r.data.tags["vpcframe.output_dir"]).name: r.info for r in sweep.children}
+    assert runs["1"].end_time <= runs["2"].start_time < runs["0"].end_time

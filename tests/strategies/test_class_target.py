@@ -91,18 +91,50 @@ def test_search_memoizes_and_stays_within_max_partitions():
     assert count(found) == 40
 
 
-def test_unreachable_target_fails_in_one_line_naming_the_closest_value():
+def test_a_target_between_two_neighbouring_integers_takes_the_closest_with_a_warning(caplog):
     def count(v: float) -> int:  # only even counts exist
         return int(2 * math.ceil(v / 2))
 
     target = ClassTargetConfig(n_classes=41, tolerance=0.0)
-    with pytest.raises(ValueError) as err:
-        search(count, 41.0, Knob("K", True, 1), target, 1000)
+    with caplog.at_level("WARNING", logger="vpcframe.strategies.class_target"):
+        found = search(count, 41.0, Knob("K", True, 1), target, 1000)
+    assert count(found) in (40, 42)
+    (line,) = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert re.fullmatch(r"class_target: n_classes=41 \(± 0%\) lies between two neighbouring "
+                        r"values of strategy\.K \(\d+ gives 4[02], \d+ gives 4[02]\); using the "
+                        rf"closest, strategy\.K={int(found)} \({count(found)} classes\)", line), line
+
+
+def test_a_real_valued_knob_whose_count_jumps_over_the_target_stops_at_a_narrow_bracket():
+    def count(m: float) -> int:  # 50 classes below M = 2, 40 from there on
+        return 50 if m < 2.0 else 40
+
+    target = ClassTargetConfig(n_classes=45, tolerance=0.0, max_partitions=30)
+    calls: list[float] = []
+    found = search(lambda m: calls.append(m) or count(m), 10.0, Knob("M", False, -1), target, 1000)
+    assert abs(found - 2.0) < 0.05 and len(calls) <= 15
+
+
+def test_a_target_no_value_can_approach_fails_in_one_line_naming_the_closest_value():
+    target = ClassTargetConfig(n_classes=41, tolerance=0.0)
+    with pytest.raises(ValueError) as err:  # the count saturates at 30
+        search(lambda v: int(min(v, 30)), 41.0, Knob("K", True, 1), target, 1000)
     message = str(err.value)
     assert "\n" not in message
     assert message.startswith("class_target.n_classes=41")
     assert "no value left between the closest two" in message
-    assert re.search(r"closest strategy\.K=(40|41|42) gives (40|42) classes$", message), message
+    assert re.search(r"closest strategy\.K=\d+ gives 30 classes$", message), message
+
+
+def test_a_missed_target_is_logged_with_the_partition():
+    p, features = _drive()
+    inner = _strategy("time")
+    exact = with_class_target(inner, ClassTargetConfig(n_classes=30))
+    assert partition_training(exact, p, None, 0).stats["class_target_missed"] == 0.0
+    wrapped = with_class_target(_strategy("adaptive_cells"),
+                                ClassTargetConfig(n_classes=31, tolerance=0.0))
+    part = partition_training(wrapped, p, None, 0)
+    assert part.stats["class_target_missed"] == float(part.n_classes != 31)
 
 
 def test_budget_exhausted_names_the_closest_value():

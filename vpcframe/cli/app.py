@@ -18,11 +18,13 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from vpcframe.cli import interpreter, outcome, signals
+from vpcframe.cli import help_fast, interpreter, outcome, signals, slurm_requeue
+from vpcframe.cli.slurm_pending import SlurmJobStuck
 from vpcframe.config.plugin_overrides import apply_plugin_switches, check_argv
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.registry import PluginError
 from vpcframe.tracking.redact import install_redaction, secrets_of_command_line
+from vpcframe.tracking.slurm import requeued
 
 log = logging.getLogger("vpcframe")
 
@@ -40,14 +42,19 @@ def run_job(cfg: DictConfig) -> float | None:
     with interpreter.long_lived_imports():
         from vpcframe.pipeline import run_experiment
         from vpcframe.tracking.job import Job
+        from vpcframe.training.allocator import apply_allocator_policy
 
     signals.install()
     job = Job.from_hydra(cfg, HydraConfig.get())  # secrets redacted from here on
     with _ended(job, running=False):
         run = job.validate(cfg)  # the frozen run object: every parameter checked, before any work
+        apply_allocator_policy(run.config.trainer.allocator)  # before the first big buffer
         done = job.completed_metrics()  # tracking.skip_completed: a FINISHED run answers
         if done is not None:
             return job.objective.value(done)
+        if requeued():  # #23: this folder's job continues: its marker is stale
+            for marker in (outcome.INTERRUPTED_MARKER, outcome.FAILED_MARKER):
+                (job.dir / marker).unlink(missing_ok=True)
         with signals.deferred():
             mlflow_run = job.start()
         outcome.on_run_started(mlflow_run, job.dir, job.redactor)  # #27: owner tags, last-chance write
@@ -69,9 +76,10 @@ def _ended(job, running: bool) -> Iterator[None]:
     try:
         yield
     except BaseException as caught:
+        exc = outcome.as_interrupt(caught) if running else caught
+        slurm_requeue.requeue_after(exc)  # #23: a SLURM job at its time limit: requeued (exits)
         if not running and not isinstance(caught, Exception):
             raise
-        exc = outcome.as_interrupt(caught) if running else caught
         if running:
             signals.worker_job_ended(exc)  # #27: a joblib worker tells the sweep it has unwound
         if not running:
@@ -117,6 +125,8 @@ def main() -> None:
         from vpcframe.cli.new_plugin import main as new_plugin_main
 
         sys.exit(new_plugin_main(sys.argv[2:]))
+    if help_fast.wants_app_help(sys.argv[1:]):
+        help_fast.share_repository_copies()  # the process prints the help and exits
     install_redaction(secrets_of_command_line(sys.argv[1:], os.environ))
     apply_plugin_switches(sys.argv[1:])  # plugins.disable=[...] before any plugin is listed
     for error in register_configs():
@@ -136,6 +146,11 @@ def main() -> None:
 
         detail = end_after_signal()
         signals.report_and_exit(exc, detail or "(MLflow run ended KILLED, job folder marked INTERRUPTED)")
+    except SlurmJobStuck as exc:  # #23: a SLURM job that can never start; its array is cancelled
+        from vpcframe.tracking.sweep import end_after_signal
+
+        print(f"vpcframe: error: {exc} {end_after_signal('FAILED') or ''}".rstrip(), file=sys.stderr)
+        sys.exit(1)
 
 
 if __name__ == "__main__":

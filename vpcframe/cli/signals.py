@@ -21,6 +21,8 @@ Contract:
   next batch boundary, so that a consistent checkpoint can be saved; Lightning then raises
   its ``SIGTERMException``, which the app turns into :class:`JobInterrupted` for the signal
   received (:func:`received`).
+- In a submitit SLURM job, submitit's time-limit signal (USR2) is handled like SIGTERM; the
+  job is requeued once its run has ended (:mod:`vpcframe.cli.slurm_requeue`).
 - :class:`JobInterrupted` derives from ``BaseException`` so that ``except Exception`` (Hydra's
   job runner, plugin code) lets it through, like ``KeyboardInterrupt``.
 """
@@ -85,12 +87,11 @@ class _State:
 
 
 def _stop_workers(signum: int) -> None:
-    """Send :data:`STOP_WORKER` to this process's workers that run vpcframe jobs (named
+    """Send :data:`STOP_WORKER` to the processes below this one that run vpcframe jobs (named
     :data:`WORKER_NAME`) and wait, up to :data:`WORKERS_WAIT_S`, until each has unwound its job
     (renamed :data:`WORKER_DONE`) or exited. They do not exit themselves: joblib's pool would
     kill the other workers at once; it ends them, idle, when the sweep's process raises."""
-    workers = [pid for pid in _proc("*") if _proc(pid, "stat")[1] == os.getpid()
-               and _proc(pid, "comm").startswith(WORKER_NAME)]
+    workers = [pid for pid in _descendants(os.getpid()) if _proc(pid, "comm").startswith(WORKER_NAME)]
     if workers:
         logging.getLogger("vpcframe").warning("%s received: stopping %d worker process(es)",
                                               signal.Signals(signum).name, len(workers))
@@ -102,6 +103,23 @@ def _stop_workers(signum: int) -> None:
             _proc(pid, "stat")[0] not in ("", "Z", "X") and _proc(pid, "comm") != WORKER_DONE
             for pid in workers):
         time.sleep(0.1)
+
+
+def _descendants(root: int) -> list[int]:
+    """The processes below ``root``: joblib's workers are its children, submitit_local's jobs
+    its grandchildren (under submitit's controller process)."""
+    parents = {pid: _proc(pid, "stat")[1] for pid in _proc("*")}
+
+    def below(pid: int) -> bool:
+        seen = set()
+        while pid > 1 and pid not in seen:
+            seen.add(pid)
+            pid = parents.get(pid, 0)
+            if pid == root:
+                return True
+        return False
+
+    return [pid for pid in parents if below(pid)]
 
 
 def _proc(pid: int | str, what: str = ""):
@@ -206,6 +224,10 @@ def install(sweep_parent: bool = False) -> bool:
         raise JobInterrupted(signal.SIGTERM)  # the sweep is stopping: no new job here
     for signum in (*HANDLED, STOP_WORKER) if in_worker else HANDLED:
         signal.signal(signum, _handler)
+    if not sweep_parent:  # #23: submitit's time-limit signal in a SLURM job, handled as SIGTERM
+        from vpcframe.cli.slurm_requeue import take_over
+
+        take_over(_handler)
     if in_worker:
         _rename(WORKER_NAME)
     _State.in_worker = in_worker

@@ -5,9 +5,10 @@ leave the array queued and the sweep's parent run RUNNING. :func:`cancel_on_sign
 by :class:`~vpcframe.cli.slurm_preflight.SweepPreflightCallback` for SLURM launchers) makes the first
 signal
 
-1. send SIGINT to the array's running tasks (``scancel --signal=INT``: vpcframe's job handler
-   ends each started child run KILLED; submitit itself ignores SIGTERM), wait until they are
-   gone or ``grace_s`` passed, then ``scancel`` the whole array (pending tasks never start);
+1. cancel the array's pending tasks (they never start), send SIGINT to its running tasks
+   (``scancel --signal=INT``: vpcframe's job handler ends each started child run KILLED;
+   submitit itself ignores SIGTERM), wait until they are gone or ``grace_s`` passed, then
+   ``scancel`` the whole array;
 2. raise :class:`~vpcframe.cli.signals.JobInterrupted`, so that the app ends the parent run
    KILLED and prints one line naming what the jobs did (``vpcframe.tracking.sweep``).
 
@@ -36,19 +37,25 @@ def submitted_arrays(submitit_dir: Path) -> list[str]:
     return sorted((i for i in ids if i.isdigit()), key=int)
 
 
-def _running(ids: list[str]) -> bool:
-    out = subprocess.run(["squeue", "-h", "-t", "RUNNING,COMPLETING", "-j", ",".join(ids), "-o", "%i"],
-                         capture_output=True, text=True, timeout=30)
-    return out.returncode == 0 and bool(out.stdout.strip())
+def _running(ids: list[str]) -> list[str]:
+    """The running (or completing) tasks of the arrays ``ids`` (``41_0``...)."""
+    out = subprocess.run(["squeue", "-h", "-r", "-t", "RUNNING,COMPLETING", "-j", ",".join(ids),
+                          "-o", "%i"], capture_output=True, text=True, timeout=30)
+    return out.stdout.split() if out.returncode == 0 else []
 
 
 def cancel_arrays(ids: list[str], grace_s: float = 45.0) -> None:
-    """SIGINT to the running tasks of ``ids``, wait for them (at most ``grace_s``), cancel all."""
+    """Cancel the pending tasks of ``ids`` (so that none starts when a running one ends), send
+    SIGINT to the running ones, wait for them (at most ``grace_s``), cancel all (``scancel
+    --signal`` goes to running tasks only: on a pending one it hangs)."""
     if not ids:
         return
-    subprocess.run(["scancel", "--signal=INT", *ids], capture_output=True, timeout=30)
+    subprocess.run(["scancel", "--state=PENDING", *ids], capture_output=True, timeout=30)
+    running = _running(ids)
+    if running:
+        subprocess.run(["scancel", "--signal=INT", *running], capture_output=True, timeout=30)
     deadline = time.monotonic() + grace_s
-    while time.monotonic() < deadline and _running(ids):
+    while running and time.monotonic() < deadline and _running(ids):
         time.sleep(1.0)
     subprocess.run(["scancel", *ids], capture_output=True, timeout=30)
     log.warning("cancelled SLURM job(s) %s", ", ".join(ids))

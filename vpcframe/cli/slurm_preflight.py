@@ -137,7 +137,8 @@ def is_slurm_launcher(launcher: Any) -> bool:
 class SweepPreflightCallback(Callback):
     """``on_multirun_start``, before the sweep's parent run is created: a sweeper class with a
     static ``preflight(config)`` (hydra/sweeper=vpc_optuna) checks its options; for a SLURM
-    launcher, :func:`check_request`, then :func:`vpcframe.cli.slurm_cancel.cancel_on_signal`.
+    launcher, :func:`check_request`, then :func:`vpcframe.cli.slurm_cancel.cancel_on_signal` and
+    :func:`vpcframe.cli.slurm_pending.watch_pending` (stopped at ``on_multirun_end``).
     A failure stops the sweep with one line (SystemExit: Hydra would run the jobs anyway)."""
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
@@ -161,8 +162,15 @@ class SweepPreflightCallback(Callback):
         from pathlib import Path
 
         from vpcframe.cli.slurm_cancel import cancel_on_signal
+        from vpcframe.cli.slurm_pending import watch_pending
 
         folder = Path(str(launcher.get("submitit_folder", ""))).parent  # <sweep dir>/.submitit/%j
         if folder.name != ".submitit":
             folder = Path(str(config.hydra.sweep.dir)) / ".submitit"
         cancel_on_signal(folder)
+        watch_pending(folder)  # #23: a job that can never start is cancelled
+
+    def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        from vpcframe.cli.slurm_pending import stop_watching
+
+        stop_watching()  # (the callback holds no thread state: it is pickled with the jobs)

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from vpcframe.config.objective import parse_objective
+from vpcframe.features.engine import ENGINES
 from vpcframe.groundtruth import check_gt_bounds
 from vpcframe.validation import (
     check_bool,
@@ -165,14 +166,16 @@ class DataConfig(Section):
     """How the labelled images are fed to Lightning."""
 
     batch_size: int = 32
-    eval_batch_size: int = neutral(128)
+    #: Images per forward pass of test inference (32: within ~5 % of the best batch size for
+    #: every network, engine and thread count of bench/inference.md).
+    eval_batch_size: int = neutral(32)
     num_workers: int = neutral(0)
     #: Share of the training images held out (seeded) for ``val/`` curves and checkpointing.
     val_fraction: float = 0.1
     #: Photometric + small-shift augmentation of training batches.
     augment: bool = True
-    #: Batch size of appearance-feature extraction.
-    feature_batch_size: int = neutral(64)
+    #: Batch size of appearance-feature extraction (see ``eval_batch_size``).
+    feature_batch_size: int = neutral(32)
 
     def __post_init__(self) -> None:
         check_int("data.batch_size", self.batch_size, 1)
@@ -219,6 +222,10 @@ class ModelConfig(Section):
                              f"got {list(self.frozen)!r}")
 
 
+#: ``trainer.allocator`` values (vpcframe/training/allocator.py).
+ALLOCATOR_POLICIES = ("auto", "system")
+
+
 @dataclass
 class TrainerConfig(Section):
     """Arguments of ``pytorch_lightning.Trainer`` (the ``trainer`` config group sets presets)."""
@@ -244,6 +251,14 @@ class TrainerConfig(Section):
     #: whole run: extraction, training, inference. ``None`` keeps torch's default (one per
     #: core). On a shared or busy machine fewer threads are often faster (BENCHMARKS.md).
     num_threads: Optional[int] = neutral(None)
+    #: What runs the forward passes without gradients (descriptors, test logits): ``auto``
+    #: (ONNX Runtime on a CPU for 512 images or more, when installed; ~3× eager torch), ``torch``
+    #: or ``onnxruntime``. See ``vpcframe/features/engine.py``; logits agree to ~1e-6.
+    inference_engine: str = neutral("auto")
+    #: The C allocator policy of the job's process: ``auto`` (on glibc, freed buffers stay
+    #: mapped, so a training step does not page-fault its activations in again; ~0.8× the
+    #: step time) or ``system``. See ``vpcframe/training/allocator.py``.
+    allocator: str = neutral("auto")
     #: Save a resume checkpoint every this many optimizer steps (``None``: only when ``fit``
     #: is interrupted). See ``vpcframe/training/checkpoints.py``.
     checkpoint_every_n_steps: Optional[int] = neutral(None)
@@ -262,6 +277,8 @@ class TrainerConfig(Section):
         check_bool("trainer.deterministic", self.deterministic)
         check_bool("trainer.enable_progress_bar", self.enable_progress_bar)
         check_optional_int("trainer.num_threads", self.num_threads, 1)
+        check_choice("trainer.inference_engine", self.inference_engine, ENGINES)
+        check_choice("trainer.allocator", self.allocator, ALLOCATOR_POLICIES)
         check_optional_int("trainer.checkpoint_every_n_steps", self.checkpoint_every_n_steps, 1)
         if self.ckpt_path is not None and self.ckpt_path != "auto" and not Path(self.ckpt_path).is_file():
             raise ValueError(f"trainer.ckpt_path must be 'auto' or an existing checkpoint file, got "

@@ -84,13 +84,14 @@ class FineTunedBackbone(Extractor):
 
 
 def checkpoint_descriptors(extractor: Extractor, checkpoint: Path, session: Session,
-                           cache_dir: Path, batch_size: int = 64,
-                           num_workers: int = 0) -> tuple[np.ndarray, dict[str, Any]]:
+                           cache_dir: Path, batch_size: int = 32,
+                           num_workers: int = 0, engine: str = "auto"
+                           ) -> tuple[np.ndarray, dict[str, Any]]:
     """``(N, F)`` float32 descriptors of ``session`` from ``checkpoint``'s backbone (cached),
     and a JSON-able record of where they came from (checkpoint, backbone SHA-256, cache file)."""
     model = FineTunedBackbone(extractor, backbone_state(checkpoint))
     features = compute_descriptors(model, session, Path(cache_dir), batch_size=batch_size,
-                                   num_workers=num_workers)
+                                   num_workers=num_workers, engine=engine)
     key, _ = cache_key(model, session)
     npy, _, _ = entry_paths(Path(cache_dir), key)
     record = {"checkpoint": str(checkpoint), "backbone_sha256": model.content_hash,

@@ -112,15 +112,42 @@ class BundledWeights:
 
 def _architecture(config: EfficientNetLite0Config) -> nn.Module:
     """EfficientNet-Lite0 with "same" padding for ``config.image_size`` and the configured
-    dropout (on the pooled features) and drop-connect rates (both active in training only)."""
+    dropout (on the pooled features) and drop-connect rates (both active in training only);
+    symmetric paddings folded into their convolutions (:func:`fold_symmetric_padding`)."""
     from efficientnet_lite_pytorch import EfficientNet
 
-    return EfficientNet.from_name(
+    net = EfficientNet.from_name(
         MODEL_NAME,
         image_size=int(config.image_size),
         dropout_rate=float(config.dropout),
         drop_connect_rate=float(config.drop_connect),
     )
+    fold_symmetric_padding(net)
+    return net
+
+
+def fold_symmetric_padding(net: nn.Module) -> int:
+    """Hand each "same"-padded convolution whose zero padding is symmetric that padding as its
+    own ``padding`` and drop the separate ``ZeroPad2d``; return how many were folded.
+
+    The package pads with ``nn.ZeroPad2d`` before every convolution, a full copy of the input
+    (12 of EfficientNet-Lite0's 17 paddings at 128² are symmetric: the stride-1 3×3 and 5×5
+    depthwise ones). A convolution's own zero padding computes the same values without the copy:
+    a training step takes ~13 % less CPU time (``bench/training.md``), outputs are unchanged.
+    The asymmetric paddings of the stride-2 convolutions stay. Parameter names do not change
+    (paddings have no parameters)."""
+    from torch import nn
+
+    folded = 0
+    for module in net.modules():
+        pad = getattr(module, "static_padding", None)
+        if isinstance(module, nn.Conv2d) and isinstance(pad, nn.ZeroPad2d):
+            left, right, top, bottom = pad.padding
+            if left == right and top == bottom and module.padding == (0, 0):
+                module.padding = (top, left)
+                module.static_padding = nn.Identity()
+                folded += 1
+    return folded
 
 
 class EfficientNetLite0Extractor(TorchExtractor):
@@ -136,5 +163,5 @@ class EfficientNetLite0Extractor(TorchExtractor):
         feature_dim=FEATURE_DIM,
         layer_groups=("_conv_stem.", "_bn0.", *(f"_blocks.{i}." for i in range(N_BLOCKS)),
                       "_conv_head.", "_bn1."),
-        descriptor_options=lambda config: {"layer": "avgpool", "padding": "tf-same-static"},
+        descriptor_options=lambda config: {"layer": "avgpool", "padding": "tf-same-folded"},
     )

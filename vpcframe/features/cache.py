@@ -128,11 +128,12 @@ def compute_descriptors(
     extractor: Extractor,
     session: Session,
     cache_dir: Path,
-    batch_size: int = 64,
+    batch_size: int = 32,
     num_workers: int = 0,
     progress: bool = True,
     *,
     device: Any = None,
+    engine: str = "auto",
 ) -> np.ndarray:
     """``(N, D)`` float32 descriptors of ``session``'s images, computed at most once.
 
@@ -140,9 +141,9 @@ def compute_descriptors(
         extractor: the appearance extractor (its ``fingerprint()`` is part of the key).
         session: ``session.fingerprint`` and the image shape identify its content.
         cache_dir: root of the cache; entries go to ``cache_dir/features/``.
-        batch_size, num_workers, progress, device: as in
-            :func:`~vpcframe.features.extract.extract_descriptors` (they do not change the values,
-            so they are not part of the key).
+        batch_size, num_workers, progress, device, engine: as in
+            :func:`~vpcframe.features.extract.extract_descriptors` (they change the values at
+            most at float rounding, so they are not part of the key).
 
     Returns:
         The descriptors, row ``i`` for image ``i``, ``D = extractor.descriptor_dim``.
@@ -182,7 +183,7 @@ def compute_descriptors(
         with isolated_global_rng():
             array = extract_descriptors(
                 extractor, session.images, batch_size=batch_size, num_workers=num_workers,
-                progress=progress, device=device,
+                progress=progress, device=device, engine=engine,
                 desc=f"{label} features {session.name}",
                 channels_last=INPUT_MEMORY_FORMAT == "channels_last",
             )

@@ -9,6 +9,7 @@ import torch
 from tqdm.auto import tqdm
 
 from vpcframe.features.batching import batch_loader, check_batching
+from vpcframe.features.engine import check_engine, inference_forward
 from vpcframe.plugins.calls import plugin_call
 from vpcframe.plugins.contracts import Extractor
 
@@ -23,12 +24,13 @@ def resolve_device(device: Any = None) -> torch.device:
 def extract_descriptors(
     extractor: Extractor,
     images: np.ndarray,
-    batch_size: int = 64,
+    batch_size: int = 32,
     num_workers: int = 0,
     progress: bool = True,
     device: Any = None,
     desc: str | None = None,
     channels_last: bool = True,
+    engine: str = "auto",
 ) -> np.ndarray:
     """Run the extractor's descriptor model over every image.
 
@@ -48,6 +50,8 @@ def extract_descriptors(
         device: where the model runs (``None``: CUDA if available, else CPU).
         desc: label of the progress bar.
         channels_last: hand the model NHWC memory (``False``: the preprocessed tensor as is).
+        engine: ``auto``, ``torch`` or ``onnxruntime`` (:mod:`vpcframe.features.engine`; ONNX
+            Runtime's descriptors agree with torch's to ~1e-6).
 
     Returns:
         ``(N, D)`` float32 descriptors, ``D = extractor.descriptor_dim``, row ``i`` for image ``i``.
@@ -57,6 +61,7 @@ def extract_descriptors(
         shape or non-finite values.
     """
     check_batching(batch_size, num_workers)
+    check_engine(engine)
     n, dim = len(images), int(extractor.descriptor_dim)
     out = np.empty((n, dim), dtype=np.float32)
     if n == 0:
@@ -65,7 +70,7 @@ def extract_descriptors(
     with plugin_call(extractor, "build_descriptor_model()"):
         model = extractor.build_descriptor_model().to(dev).eval()
     loader = batch_loader(images, batch_size, num_workers, pin_memory=dev.type == "cuda")
-    start = 0
+    start, forward = 0, None
     with torch.inference_mode(), tqdm(total=n, desc=desc or "features", unit="img",
                                       disable=not progress, leave=False) as bar:
         for batch in loader:
@@ -73,14 +78,17 @@ def extract_descriptors(
                 x = extractor.preprocess(batch.to(dev, non_blocking=True))
                 if channels_last and x.dim() == 4:
                     x = x.contiguous(memory_format=torch.channels_last)
-                y = model(x)
+                if forward is None:
+                    forward = inference_forward(model, x, engine, n, dev,
+                                                what=f"{type(extractor).__name__}'s descriptor model")
+                y = forward.run(x)
             b = len(batch)
             if tuple(y.shape) != (b, dim):
                 raise RuntimeError(
                     f"{type(extractor).__name__}'s descriptor model returned {tuple(y.shape)} "
                     f"for a batch of {b}; expected ({b}, {dim})"
                 )
-            out[start:start + b] = y.to(device="cpu", dtype=torch.float32).numpy()
+            out[start:start + b] = y.numpy()
             start += b
             bar.update(b)
     if not np.isfinite(out).all():

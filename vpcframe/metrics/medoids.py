@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.distance import cdist
 from tqdm.auto import tqdm
 
 #: Distances computed at once; 2**22 float64 values is 32 MiB per temporary array.
@@ -119,6 +118,8 @@ def _medoids_batched(
 
 def _medoid_blocked(pts: np.ndarray, block_elements: int) -> int:
     """Position (in ``pts``) of the medoid of one class, ``block_elements // n`` rows at a time."""
+    from scipy.spatial.distance import cdist  # here: importing the metrics stays light
+
     n = len(pts)
     step = max(1, block_elements // n)
     sums = np.empty(n)

@@ -10,6 +10,7 @@ import numpy as np
 import torch
 
 from vpcframe.config.schema import TrainerConfig
+from vpcframe.features.engine import inference_forward
 from vpcframe.plugins.calls import plugin_call, plugin_identity
 from vpcframe.plugins.contracts import EvalContext, Metric
 from vpcframe.tracking import names
@@ -27,7 +28,9 @@ def predict_test_logits(model: PlaceClassifier, datamodule: PlaceDataModule,
     DDP rank cannot hand logits back), without a logger: the metric plugins do the scoring.
     It is a plain loop over the test loader's batches (the model in eval mode, under
     ``torch.inference_mode``, autocast for a 16-bit precision): the same forward as
-    ``Trainer.test`` with :meth:`PlaceClassifier.test_step`, without a second Trainer.
+    ``Trainer.test`` with :meth:`PlaceClassifier.test_step`, without a second Trainer, run by
+    ``trainer.inference_engine`` (:mod:`vpcframe.features.engine`: ONNX Runtime on a CPU, when
+    installed, for 512 test images or more).
     """
     device = inference_device(trainer_cfg.accelerator)
     loader = datamodule.test_dataloader()
@@ -36,10 +39,15 @@ def predict_test_logits(model: PlaceClassifier, datamodule: PlaceDataModule,
     model.to(device).eval()
     out: np.ndarray | None = None
     seen = np.zeros(n, dtype=bool)
+    network, forward = model.network(), None
     try:
         with torch.inference_mode(), _autocast(device, trainer_cfg.precision):
             for images, _, index in loader:
-                logits = model(images.to(device, non_blocking=True)).float().cpu().numpy()
+                x = model.network_input(images.to(device, non_blocking=True))
+                if forward is None:
+                    forward = inference_forward(network, x, trainer_cfg.inference_engine, n,
+                                                device, trainer_cfg.precision, "the classifier")
+                logits = forward.run(x).numpy()
                 if out is None:
                     out = np.empty((n, logits.shape[1]), dtype=np.float32)
                 rows = index.numpy()

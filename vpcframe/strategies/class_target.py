@@ -108,8 +108,10 @@ class ClassTargetStrategy(Strategy):
             return memo[value][0]
 
         value = search(count, self._start(), self.knob, self.target, n)
+        missed = not self.target.accepts(memo[value][0])
         self.search_stats = {"class_target_value": float(value),
-                             "class_target_partitions": float(len(memo))}
+                             "class_target_partitions": float(len(memo)),
+                             "class_target_missed": float(missed)}
         log.info("class_target: strategy.%s=%s gives %d classes (target %d, %d partitions)",
                  self.knob.name, _fmt(value), memo[value][0], self.target.n_classes, len(memo))
         return memo[value][1]
@@ -121,10 +123,19 @@ class ClassTargetStrategy(Strategy):
         return float(getattr(self.inner.config, self.knob.name))
 
 
+#: A real-valued knob's bracket narrower than this factor has "no value left" in it.
+MIN_BRACKET = 1.01
+
+
 def search(count, start: float, knob: Knob, target: ClassTargetConfig, n_images: int) -> float:
     """The first knob value whose ``count(value)`` the target accepts (an integer knob's
-    values are whole floats in ``[1, n_images]``); a one-line ``ValueError`` naming the closest
-    value when ``max_partitions`` are spent or no untried value is left in the bracket."""
+    values are whole floats in ``[1, n_images]``).
+
+    When no value is left between the two closest values that bracket the target (two
+    neighbouring integers, or a real-valued bracket narrower than :data:`MIN_BRACKET`: the
+    count jumps over the target there), the closer of the two is returned and a warning line
+    logged — the knob cannot do better. A one-line ``ValueError`` naming the closest value when
+    ``max_partitions`` are spent first, or the strategy refuses a value."""
     goal = target.n_classes
     tried: dict[float, int] = {}
     value = _snap(start, knob, n_images)
@@ -140,18 +151,45 @@ def search(count, start: float, knob: Knob, target: ClassTargetConfig, n_images:
             raise _failure(knob, target, tried, f"{len(tried)} partitions computed")
         nxt = _next_value(tried, goal, knob, n_images)
         if nxt is None or nxt in tried:
-            raise _failure(knob, target, tried, "no value left between the closest two")
+            bracket = _bracket(tried, goal, knob)
+            if bracket is None:
+                raise _failure(knob, target, tried, "no value left between the closest two")
+            best = _closest({v: tried[v] for v in bracket}, goal)
+            log.warning(
+                "class_target: n_classes=%d (± %.0f%%) lies between two neighbouring values of "
+                "strategy.%s (%s); using the closest, strategy.%s=%s (%d classes)", goal,
+                100 * target.tolerance, knob.name,
+                ", ".join(f"{_fmt(v)} gives {tried[v]}" for v in bracket),
+                knob.name, _fmt(best), tried[best])
+            return best
         value = nxt
+
+
+def _bracket(tried: dict[float, int], goal: int, knob: Knob) -> tuple[float, float] | None:
+    """The closest values on either side of the target (by count), ``None`` if one side has
+    none."""
+    below = [v for v, c in tried.items() if c < goal]
+    above = [v for v, c in tried.items() if c > goal]
+    if not below or not above:
+        return None
+    lo = (max if knob.sign > 0 else min)(below)
+    hi = (min if knob.sign > 0 else max)(above)
+    return lo, hi
+
+
+def _closest(tried: dict[float, int], goal: int) -> float:
+    """The value whose count is nearest the target (ties: the smaller value)."""
+    return min(tried, key=lambda v: (abs(tried[v] - goal), v))
 
 
 def _next_value(tried: dict[float, int], goal: int, knob: Knob, n_images: int) -> float | None:
     """Secant on log-log: inside the bracket if any, else extrapolated (at most MAX_STEP)."""
-    below = [v for v, c in tried.items() if c < goal]
-    above = [v for v, c in tried.items() if c > goal]
-    lo = (max if knob.sign > 0 else min)(below) if below else None
-    hi = (min if knob.sign > 0 else max)(above) if above else None
-    if lo is not None and hi is not None:
+    bracket = _bracket(tried, goal, knob)
+    if bracket is not None:
+        lo, hi = bracket
         a, b = sorted((lo, hi))
+        if not knob.integer and b <= a * MIN_BRACKET:
+            return None
         guess = _secant(lo, tried[lo], hi, tried[hi], goal)
         if guess is None or not a < guess < b:
             guess = math.sqrt(a * b)
@@ -169,7 +207,12 @@ def _next_value(tried: dict[float, int], goal: int, knob: Knob, n_images: int) -
             slope = s
     step = (math.log(goal) - math.log(max(tried[last], 1))) / slope
     step = max(-math.log(MAX_STEP), min(math.log(MAX_STEP), step))
-    return _snap(last * math.exp(step), knob, n_images)
+    guess = _snap(last * math.exp(step), knob, n_images)
+    if guess in tried:  # a plateau (the same count on a stretch): step beyond what was tried
+        up = step > 0
+        edge = (max if up else min)(tried)
+        guess = _snap(edge * (MAX_STEP if up else 1 / MAX_STEP), knob, n_images)
+    return guess
 
 
 def _slope(v1: float, c1: int, v2: float, c2: int) -> float | None:
@@ -200,7 +243,7 @@ def _failure(knob: Knob, target: ClassTargetConfig, tried: dict[float, int],
     goal = target.n_classes
     if not tried:
         return ValueError(f"class_target.n_classes={goal} not reached by strategy.{knob.name}: {why}")
-    best = min(tried, key=lambda v: (abs(tried[v] - goal), v))
+    best = _closest(tried, goal)
     return ValueError(
         f"class_target.n_classes={goal} (± {target.tolerance:.0%}) not reached by "
         f"strategy.{knob.name}: {why}; closest strategy.{knob.name}={_fmt(best)} gives "

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from vpcframe.strategies.base import key
 from vpcframe.strategies.labels import relabel_first_appearance
@@ -69,6 +68,8 @@ def absorb_small_classes(
             f"{key(param)}={min_size} leaves no class: the largest class has {sizes.max()} "
             f"images; lower {key(param)}"
         )
+    from scipy.spatial import cKDTree  # here, not at import: listing plugins stays light
+
     if mode == "merge":
         centroids = np.zeros((len(sizes), points.shape[1]))
         np.add.at(centroids, labels, points)

@@ -23,7 +23,7 @@ from vpcframe.config.schema import TrackingConfig
 from vpcframe.tracking import names, offline
 from vpcframe.tracking.params import job_run_name
 from vpcframe.tracking.redact import Redactor, install_redaction, secrets_of_command_line
-from vpcframe.tracking.slurm import slurm_tags
+from vpcframe.tracking.slurm import requeued, slurm_tags
 from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
 
 if TYPE_CHECKING:  # mlflow, torch: imported when a run starts, not when a sweep is built
@@ -140,7 +140,8 @@ class Job:
 
         spec, resolved = self._spec(), self._resolved()
         cfg = spec.config
-        checkpoints = configure_job(resolved, spec.outputs, cfg.trainer.ckpt_path, cfg.resume,
+        resume = cfg.resume or requeued()  # #23: a requeued SLURM job resumes its fit
+        checkpoints = configure_job(resolved, spec.outputs, cfg.trainer.ckpt_path, resume,
                                     run.run_id, stop_softly)
         previous = checkpoints.previous_run() if checkpoints.resume_path() else None
         if previous:

@@ -98,10 +98,13 @@ class RunRecorder:
             self.run.set_tags(session_tags(info))
 
     def partitioned(self, index: int, partition: Partition, truth: TestGroundTruth,
-                    descriptors: dict[str, Any] | None) -> None:
-        """Round ``index`` partitioned (before it trains)."""
+                    descriptors: dict[str, Any] | None,
+                    diagnostics: dict[str, float] | None = None) -> None:
+        """Round ``index`` partitioned (before it trains). ``diagnostics``: further values of
+        the round, full metric names (``partition/place_purity``...,
+        :func:`vpcframe.discovery.diagnostics.round_diagnostics`)."""
         assert self._train is not None, "sessions_loaded comes first"
-        metrics = partition_metrics(partition)
+        metrics = {**partition_metrics(partition), **(diagnostics or {})}
         if self._previous is not None:
             metrics.update(partition_agreement(self._previous, partition.labels))
         self._previous = partition.labels

@@ -95,9 +95,10 @@ class MlflowSweepCallback(Callback):
             log.info("sweep report (logged to parent run %s under report/, files in %s):\n%s",
                      run_id, report.files[0].parent, report.text)
 
-    def _end(self, aborted: bool, signalled: bool = False) -> str | None:
-        """End the parent run; after a signal (``signalled``) KILLED, returning the line that
-        says what the jobs did (:mod:`vpcframe.tracking.sweep_summary`)."""
+    def _end(self, aborted: bool, stopped: str | None = None) -> str | None:
+        """End the parent run. A stopped sweep (``stopped``: the status, KILLED after a
+        signal, FAILED for a SLURM job that can never start) ends with that status and returns
+        the line that says what the jobs did (:mod:`vpcframe.tracking.sweep_summary`)."""
         if self._run is None:
             return None
         from vpcframe.tracking.mlflow_run import SWEEP_PARENT_ENV
@@ -108,14 +109,16 @@ class MlflowSweepCallback(Callback):
         children = run.client.search_runs(
             [run.experiment_id], filter_string=f"tags.`{names.PARENT_RUN_TAG}` = '{run.run_id}'"
         )
-        run.end("KILLED" if signalled else sweep_status(aborted, [child.info.status for child in children]))
-        return sweep_summary.describe(children, self._expected, run.run_id) if signalled else None
+        children = sweep_summary.superseded_removed(children)
+        run.end(stopped or sweep_status(aborted, [child.info.status for child in children]))
+        return sweep_summary.describe(children, self._expected, run.run_id, stopped) if stopped else None
 
 
-def end_after_signal() -> str | None:
-    """A signal stopped this process's sweep (vpcframe.cli.app): end its parent run KILLED and
-    return the line naming what its jobs did; ``None`` when no sweep is open here."""
-    return _OPEN[0]._end(aborted=True, signalled=True) if _OPEN else None
+def end_after_signal(status: str = "KILLED") -> str | None:
+    """A signal (or, ``status="FAILED"``, a SLURM job that can never start) stopped this
+    process's sweep (vpcframe.cli.app): end its parent run with ``status`` and return the line
+    naming what its jobs did; ``None`` when no sweep is open here."""
+    return _OPEN[0]._end(aborted=True, stopped=status) if _OPEN else None
 
 
 def sweep_status(aborted: bool, children: list[str]) -> str:

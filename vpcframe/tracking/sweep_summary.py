@@ -17,6 +17,8 @@ from typing import Any, Sequence
 
 from omegaconf import DictConfig
 
+from vpcframe.tracking import names
+
 
 def expected_jobs(config: DictConfig) -> int | None:
     """The number of jobs Hydra's basic sweeper will launch for this multirun, or ``None`` for
@@ -41,8 +43,18 @@ def _job_index(run: Any) -> int:
     return int(name) if name.isdigit() else -1
 
 
-def describe(children: Sequence[Any], expected: int | None, parent_id: str) -> str:
-    """The line for a sweep stopped by a signal (module docstring); ``children`` are MLflow runs."""
+def superseded_removed(children: Sequence[Any]) -> list[Any]:
+    """``children`` without the runs that a later child resumed (tag
+    ``vpcframe.resumed_from_run``): a SLURM job requeued at its time limit leaves a KILLED run
+    that its requeued job continued (docs/SCALE.md), which must not make the sweep FAILED."""
+    resumed = {run.data.tags.get(names.RESUMED_FROM_TAG) for run in children}
+    return [run for run in children if run.info.run_id not in resumed]
+
+
+def describe(children: Sequence[Any], expected: int | None, parent_id: str,
+             status: str = "KILLED") -> str:
+    """The line for a sweep stopped by a signal (module docstring); ``children`` are MLflow
+    runs; ``status``: how the parent run ended."""
     by_status: dict[str, list[str]] = {}
     for run in sorted(children, key=_job_index):
         label = f"#{_job_index(run)} {run.info.run_name}".replace("#-1 ", "")
@@ -50,12 +62,12 @@ def describe(children: Sequence[Any], expected: int | None, parent_id: str) -> s
     started = len(children)
     total = f" of {expected}" if expected is not None else ""
     parts = []
-    for status, labels in by_status.items():
-        what = {"KILLED": "KILLED, job folder marked INTERRUPTED"}.get(status, status)
+    for child_status, labels in by_status.items():
+        what = {"KILLED": "KILLED, job folder marked INTERRUPTED"}.get(child_status, child_status)
         noun = "job" if len(labels) == 1 and not (total and not parts) else "jobs"
         parts.append(f"{len(labels)}{total if not parts else ''} {noun} {what} ({', '.join(labels)})")
     if not parts:
         parts.append(f"no job{total} had started")
-    if expected is not None and expected > started:
+    if expected is not None and expected > started and children:
         parts.append(f"{expected - started} never started")
-    return "(sweep: " + "; ".join(parts) + f"; sweep parent run {parent_id} ended KILLED)"
+    return "(sweep: " + "; ".join(parts) + f"; sweep parent run {parent_id} ended {status})"

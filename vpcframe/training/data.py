@@ -89,7 +89,7 @@ class PlaceDataModule(pl.LightningDataModule):
         test_labels: np.ndarray,
         *,
         batch_size: int = 32,
-        eval_batch_size: int = 128,
+        eval_batch_size: int = 32,
         num_workers: int = 0,
         val_fraction: float = 0.1,
         seed: int = 0,

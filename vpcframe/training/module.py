@@ -70,6 +70,11 @@ class PlaceClassifier(pl.LightningModule):
         self.test_logits: np.ndarray | None = None
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.head(self.backbone(self.network_input(images)))
+
+    def network_input(self, images: torch.Tensor) -> torch.Tensor:
+        """``(B, H, W, 3)`` uint8 → the float input of :meth:`network` (preprocessed; augmented
+        in training mode with ``augment``)."""
         x = self.preprocess(images)
         if self.training and self.augment:
             x = augment_batch(x)
@@ -77,7 +82,11 @@ class PlaceClassifier(pl.LightningModule):
             # NHWC memory (same shape): oneDNN's CPU convolutions run ~1.5-1.9x faster on it for
             # EfficientNet-Lite0 at 128² (bench/training.md), and CUDA's with 16-bit precision.
             x = x.contiguous(memory_format=torch.channels_last)
-        return self.head(self.backbone(x))
+        return x
+
+    def network(self) -> torch.nn.Module:
+        """Backbone then head, as one module (what an inference engine exports)."""
+        return torch.nn.Sequential(self.backbone, self.head)
 
     def _step(self, batch, stage: str) -> torch.Tensor:
         images, labels, _ = batch

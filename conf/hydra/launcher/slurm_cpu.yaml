@@ -15,3 +15,7 @@ gpus_per_node: null
 mem_gb: 16
 array_parallelism: 32
 setup: []
+# A job at its time limit (USR2 signal_delay_s before it) saves its resume checkpoint, is
+# requeued and resumes the fit, up to max_num_timeout times (docs/SCALE.md, "Time limits").
+signal_delay_s: 120
+max_num_timeout: 3

@@ -92,7 +92,11 @@ def test_ctrl_c_twice_during_fit_still_ends_the_run(tmp_path, warm_cache):
 
 def test_sigkilled_job_is_ended_failed_by_cleanup(tmp_path, warm_cache):
     """Issue #27 item 8: a job killed with SIGKILL leaves its run RUNNING; ``vpcframe-runs
-    cleanup`` ends it FAILED, tagged with the reason, and leaves a live job's run alone."""
+    cleanup`` ends it FAILED, tagged with the reason, and leaves a live job's run alone.
+
+    The kill comes once the live job is past its own stale-run check (every job makes one
+    right after its run starts, before ``[1/7]``): killed earlier, the live job may end the
+    killed run itself and leave the cleanup nothing to do."""
     from vpcframe.testing import console_script
     from vpcframe.tracking import owner
 
@@ -101,7 +105,8 @@ def test_sigkilled_job_is_ended_failed_by_cleanup(tmp_path, warm_cache):
     job = start([*TINY, *QUICK_FIT], outputs, warm_cache)
     job.wait_for(r"Loading `train_dataloader`")
     live = start([*TINY, *QUICK_FIT, "seed=1"], outputs, warm_cache)
-    live.wait_for(r"MLflow run \S+ ")
+    live.wait_for(r"\[1/7\] load sessions")
+    assert job.proc.poll() is None, "the first job ended before it could be killed"
     job.send(signal.SIGKILL)
     job.finish(60)
     cleanup = subprocess.run([console_script("vpcframe-runs"), "cleanup", "--tracking-uri", uri],

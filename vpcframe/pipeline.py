@@ -12,18 +12,16 @@ the pipeline tells it what happens as it happens; the caller hands it the finish
 from __future__ import annotations
 
 import logging
+import os
+import random
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
-import pytorch_lightning as pl
 
 from vpcframe.config.run import RunConfig
-from vpcframe.discovery.descriptors import backbone_state, checkpoint_descriptors
 from vpcframe.discovery.diagnostics import round_diagnostics
 from vpcframe.plugins.contracts import EvalContext
-from vpcframe.stages.evaluate import predict_test_logits, score
-from vpcframe.stages.finetune import apply_num_threads, build_classifier, fine_tune, make_datamodule
 from vpcframe.stages.labelling import label_test_images, match_test_images
 from vpcframe.stages.partition import partition_training
 from vpcframe.stages.results import ExperimentResult, RoundResult
@@ -31,9 +29,18 @@ from vpcframe.stages.sessions import load_sessions
 from vpcframe.tracking import names
 from vpcframe.tracking.recorder import RunRecorder, partition_metrics
 from vpcframe.tracking.stage_clock import StageClock
-from vpcframe.training.checkpoints import JobCheckpoints
-from vpcframe.training.module import PlaceClassifier
+from vpcframe.training import import_ahead
 from vpcframe.types import Session, SessionPair
+
+if TYPE_CHECKING:  # torch and Lightning: imported once the sessions are loaded
+    from vpcframe.training.job_checkpoints import JobCheckpoints
+    from vpcframe.training.module import PlaceClassifier
+
+#: What the rounds import (torch, Lightning and the stages on them), imported in the background
+#: while the sessions load (:mod:`vpcframe.training.import_ahead`); torch first.
+TRAINING_IMPORTS = ("torch", "pytorch_lightning", "vpcframe.features.cache",
+                    "vpcframe.discovery.descriptors", "vpcframe.stages.finetune",
+                    "vpcframe.stages.evaluate", "vpcframe.training.logger")
 
 log = logging.getLogger(__name__)
 
@@ -55,14 +62,15 @@ def run_experiment(run: RunConfig, recorder: RunRecorder,
     and ``val/`` curves go to the recorder's run. ``checkpoints``: the job's resume checkpoints
     (``None``: none are written and the fit starts from scratch).
     """
-    pl.seed_everything(run.seed, workers=True, verbose=False)
-    apply_num_threads(run.config.trainer)
+    _seed_python_and_numpy(run.seed)
+    import_ahead.start(TRAINING_IMPORTS)
     clock = StageClock()
 
     clock.start("load sessions")
     sessions = load_sessions(run.dataset, run.extractor.input_size, run.cache_dir)
     train, test = sessions.train, sessions.test
     run.strategy.check_inputs(len(train))
+    _torch_ready(run)
 
     clock.start("appearance features")
     features = _appearance_features(run, train)
@@ -102,6 +110,12 @@ def run_rounds(run: RunConfig, sessions: SessionPair, features: np.ndarray | Non
     does not depend on what drew random numbers before it (e.g. whether descriptors were
     computed or read from the cache).
     """
+    import pytorch_lightning as pl
+
+    from vpcframe.discovery.descriptors import checkpoint_descriptors
+    from vpcframe.stages.evaluate import predict_test_logits, score
+    from vpcframe.stages.finetune import fine_tune, make_datamodule
+
     cfg, train, test = run.config, sessions.train, sessions.test
     n_rounds = cfg.discovery.rounds
     match = match_test_images(train.poses, test.poses, cfg.gt)  # independent of the partition
@@ -154,11 +168,40 @@ def initial_classifier(run: RunConfig, n_classes: int,
                        warm_start: Path | None = None) -> PlaceClassifier:
     """A new ``n_classes``-way classifier on the extractor's pretrained backbone, or on the
     backbone saved in checkpoint ``warm_start`` (``discovery.warm_start``); the head is new."""
+    from vpcframe.discovery.descriptors import backbone_state
+    from vpcframe.stages.finetune import build_classifier
+
     model = build_classifier(run.extractor, n_classes, run.config.model, run.config.data.augment)
     if warm_start is not None:
         model.backbone.load_state_dict(backbone_state(_require(warm_start, 0)))
         log.info("warm start from the backbone of %s", warm_start)
     return model
+
+
+def _seed_python_and_numpy(seed: int) -> None:
+    """What ``pytorch_lightning.seed_everything(seed, workers=True)`` does, but torch's
+    generator, which :func:`_torch_ready` seeds once torch is imported (nothing draws from it
+    before): Python's and NumPy's global generators, ``PL_GLOBAL_SEED`` and ``PL_SEED_WORKERS``
+    (read by Lightning's dataloader worker seeding)."""
+    os.environ["PL_GLOBAL_SEED"] = str(seed)
+    random.seed(seed)
+    np.random.seed(seed)
+    os.environ["PL_SEED_WORKERS"] = "1"
+
+
+def _torch_ready(run: RunConfig) -> None:
+    """Before the run's first use of torch: the background import done
+    (:mod:`vpcframe.training.import_ahead`), torch's generator seeded with the run's seed and its
+    thread count set (``trainer.num_threads``)."""
+    waited = import_ahead.wait()
+    import torch
+
+    from vpcframe.stages.finetune import apply_num_threads
+
+    torch.manual_seed(run.seed)
+    apply_num_threads(run.config.trainer)
+    if waited >= 0.1:
+        log.debug("waited %.1f s for torch and Lightning to be imported", waited)
 
 
 def _require(checkpoint: Path | None, index: int) -> Path:

@@ -182,3 +182,34 @@ def test_imagenet_reads_the_torch_hub_cache_offline(offline, tmp_path):
     got = extractor.build_descriptor_model()
     assert torch.equal(got.layer1[0].conv1.weight, model.layer1[0].conv1.weight)
     assert offline == []
+
+
+# -- check_weights: what a run calls before its first stage ---------------------------------------
+
+
+def test_check_weights_finds_a_weights_file_and_leaves_reading_it_to_first_use(tmp_path):
+    path = tmp_path / "junk.pth"
+    path.write_bytes(b"not a checkpoint")
+    extractor = ResNet18Extractor(ResNetConfig(weights="path", weights_path=str(path)))
+    extractor.check_weights()  # found; not read
+    assert extractor._state_memo is None
+    with pytest.raises(WeightsFileError, match="cannot read"):
+        extractor.build_backbone()  # the file's content fails where the model is built
+    path.unlink()
+    with pytest.raises(FileNotFoundError, match=r"extractor\.weights_path: no weights file at"):
+        extractor.check_weights()
+
+
+def test_check_weights_finds_the_bundled_lite0_file_without_reading_it():
+    extractor = EfficientNetLite0Extractor(EfficientNetLite0Config())
+    extractor.check_weights()
+    assert extractor._state_memo is None
+    extractor.ensure_weights()
+    assert extractor._state_memo is not None
+
+
+def test_check_weights_resolves_torchvision_weights_at_once(offline):
+    extractor = AlexNetExtractor(AlexNetConfig(download=False))
+    with pytest.raises(WeightsUnavailableError, match="downloads are disabled"):
+        extractor.check_weights()
+    assert offline == []

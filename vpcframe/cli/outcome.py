@@ -18,6 +18,7 @@ import contextlib
 import errno
 import logging
 import signal
+import sys
 import traceback
 from pathlib import Path
 from typing import Callable, Iterator
@@ -67,12 +68,12 @@ def as_user_error(exc: BaseException, redact: Callable[[str], str] = str) -> Use
 
 def as_interrupt(exc: BaseException) -> BaseException:
     """Lightning's ``SIGTERMException`` (a bare ``SystemExit``, exit status 0, raised when
-    SIGTERM reached ``fit`` without vpcframe's handler) as :class:`JobInterrupted`."""
-    from pytorch_lightning.utilities.exceptions import SIGTERMException
-
+    SIGTERM reached ``fit`` without vpcframe's handler) as :class:`JobInterrupted`. Lightning
+    is not imported for it: an exception from before the fit cannot be one."""
     from vpcframe.cli import signals
 
-    if isinstance(exc, SIGTERMException):
+    exceptions = sys.modules.get("pytorch_lightning.utilities.exceptions")
+    if exceptions is not None and isinstance(exc, exceptions.SIGTERMException):
         return JobInterrupted(signals.received() or signal.SIGTERM)
     return exc
 

@@ -96,7 +96,7 @@ def load_run(cfg: DictConfig, registry: PluginRegistry | None = None,
         resolved=OmegaConf.to_container(cfg, resolve=True),
     )
     check_rounds(config.discovery, run.strategy)
-    run.extractor.ensure_weights()  # a missing weights file fails here, not mid-run
+    run.extractor.check_weights()  # missing weights fail here, not mid-run (torch not imported)
     return run
 
 

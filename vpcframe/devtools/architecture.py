@@ -51,6 +51,7 @@ LISTED: tuple[tuple[str, str], ...] = (
     ("vpcframe/plugins/contracts.py", "check_labels"),
     ("vpcframe/plugins/contracts.py", "Extractor.input_size"),
     ("vpcframe/plugins/contracts.py", "Extractor.ensure_weights"),
+    ("vpcframe/plugins/contracts.py", "Extractor.check_weights"),
     ("vpcframe/plugins/contracts.py", "Extractor.build_backbone"),
     ("vpcframe/plugins/contracts.py", "EvalContext"),
     ("vpcframe/plugins/contracts.py", "Metric.compute"),

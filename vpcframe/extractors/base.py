@@ -156,6 +156,27 @@ class TorchExtractor(Extractor):
         fails before any long work. Raises the errors of :mod:`vpcframe.extractors.weights`."""
         self._state()
 
+    def check_weights(self) -> None:
+        """Fail now if the weights cannot be had, without importing torch where the weights
+        are a local file: ``weights=path`` and ImageNet weights whose source knows its file
+        (``local_file``) are checked to exist and read at their first use; other ImageNet
+        weights (torchvision's hub cache or download) are resolved now (:meth:`ensure_weights`).
+        Raises the errors of :mod:`vpcframe.extractors.weights` (``FileNotFoundError`` for a
+        missing ``weights_path``)."""
+        weights = self._weights(self.config)
+        if self.network is None or weights == "none" or self._state_memo is not None:
+            return
+        if weights == "path":
+            path = Path(str(self.config.weights_path)).expanduser()
+            if not path.is_file():
+                raise FileNotFoundError(f"extractor.weights_path: no weights file at {str(path)!r}")
+            return
+        local_file = getattr(self.network.imagenet, "local_file", None)
+        if local_file is None:
+            self.ensure_weights()
+        else:
+            local_file(self.config)
+
     def __getstate__(self) -> dict[str, Any]:
         # Loaded state dicts are a cache: do not ship them to spawned processes.
         return {**self.__dict__, "_state_memo": None}

@@ -100,6 +100,11 @@ class BundledWeights:
     def state(self, config: EfficientNetLite0Config) -> dict[str, torch.Tensor]:
         return load_state_dict_file(bundled_weights_file(), what=f"the {WEIGHTS_PACKAGE} file")
 
+    def local_file(self, config: EfficientNetLite0Config) -> Path:
+        """The file :meth:`state` reads (found without importing torch); raises
+        :class:`~vpcframe.extractors.weights.WeightsUnavailableError` when it is missing."""
+        return bundled_weights_file()
+
     def identity(self) -> dict[str, Any]:
         path = bundled_weights_file()
         return {

@@ -25,7 +25,13 @@ if TYPE_CHECKING:  # torch is imported where it is used: plugin modules stay lig
 
 
 class ImageNetWeights(Protocol):
-    """Where a network's ``weights=imagenet`` state dict comes from."""
+    """Where a network's ``weights=imagenet`` state dict comes from.
+
+    A source may also have ``local_file(config) -> Path``: the file :meth:`state` reads, found
+    without importing torch (raising as :meth:`state` would when it is missing), so that a run
+    checks it before its first stage and reads it later
+    (:meth:`~vpcframe.extractors.base.TorchExtractor.check_weights`).
+    """
 
     def state(self, config: Any) -> dict[str, torch.Tensor]:
         """The pretrained state dict of the full network (may raise

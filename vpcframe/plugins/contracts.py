@@ -201,8 +201,17 @@ class Extractor(ABC):
     def ensure_weights(self) -> None:
         """Fail now, with a message that says how to supply them, if the weights cannot be had.
 
-        The pipeline calls it before any data is loaded. The default has nothing to check.
+        The default has nothing to check.
         """
+
+    def check_weights(self) -> None:
+        """Fail now, as :meth:`ensure_weights` would, if the weights cannot be had; cheap where
+        it can be (a weights file that exists is read at its first use, not here).
+
+        Every run calls it before any data is loaded (``vpcframe/config/run.py``), before torch
+        is imported. The default calls :meth:`ensure_weights`.
+        """
+        self.ensure_weights()
 
 
 # --------------------------------------------------------------------------------------------

@@ -5,15 +5,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vpcframe.plugins.contracts import EvalContext
-from vpcframe.stages.finetune import FitResult
 from vpcframe.stages.labelling import TestGroundTruth
 from vpcframe.stages.partition import Partition
 from vpcframe.types import Session
+
+if TYPE_CHECKING:  # torch and Lightning: imported by the fit, not by what reads a result
+    from vpcframe.stages.finetune import FitResult
 
 
 @dataclass

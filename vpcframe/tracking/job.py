@@ -29,7 +29,7 @@ from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
 if TYPE_CHECKING:  # mlflow, torch: imported when a run starts, not when a sweep is built
     from vpcframe.tracking.mlflow_run import JobRun
     from vpcframe.tracking.recorder import RunRecorder
-    from vpcframe.training.checkpoints import JobCheckpoints
+    from vpcframe.training.job_checkpoints import JobCheckpoints
 
 log = logging.getLogger(__name__)
 
@@ -136,7 +136,7 @@ class Job:
         the process's signal hook for ``fit``), tag the run with the run it resumes, log the
         params and ``config.yaml``. Returns the recorder and the checkpoints of the pipeline."""
         from vpcframe.tracking.recorder import RunRecorder
-        from vpcframe.training.checkpoints import configure_job
+        from vpcframe.training.job_checkpoints import configure_job
 
         spec, resolved = self._spec(), self._resolved()
         cfg = spec.config

@@ -3,12 +3,14 @@ wall time of the light commands.
 
 1. **Job imports and exit**, with and without the collector policy of
    ``vpcframe/cli/interpreter.py``, in fresh interpreters, alternating, ``--rounds`` times:
-   the modules ``run_job`` imports (``vpcframe.pipeline`` and the tracking modules, hence torch,
-   Lightning, torchmetrics), then MLflow's SQLAlchemy store (as a run start opens it), then the
-   process ends. Reported: import seconds, seconds spent in collections (``gc.callbacks``), and
-   seconds from the last statement to the end of the process (interpreter shutdown).
+   the modules ``run_job`` imports (``vpcframe.pipeline`` and the tracking modules, hence
+   MLflow), then MLflow's SQLAlchemy store (as a run start opens it), then the training
+   libraries a job imports after loading its sessions (torch, Lightning, torchmetrics:
+   ``vpcframe/training/late_imports.py``), then the process ends. Reported: import seconds,
+   seconds spent in collections (``gc.callbacks``) during the first, the training libraries'
+   seconds, and seconds from the last statement to the end of the process (shutdown).
 2. **A job's start-up**: a real job (the tiny synthetic world, caches and store warm, as on a
-   user's second run; one epoch over 5 % of the batches, no plots), seconds from the process
+   user's second run; one epoch over 25 % of the batches, no plots), seconds from the process
    start to its ``[1/7] load sessions`` line (issue #25: ``≤ 3 s``), to ``[2/7]`` and to its end;
    with ``--baseline PATH`` the same job from another checkout (e.g. a worktree of an earlier
    commit), alternating, for the ratio.
@@ -62,14 +64,11 @@ else:
     job_imports()
 import mlflow.store.tracking.sqlalchemy_store  # opened when the run starts
 imports = time.perf_counter() - t0
-gc_before_ahead = spent[0]
-from vpcframe.pipeline import TRAINING_IMPORTS  # what the job imports in the background
-from vpcframe.training import import_ahead
-t1 = time.perf_counter()
-import_ahead.start(TRAINING_IMPORTS)
-import_ahead.wait()
-ahead = time.perf_counter() - t1
-sys.stdout.write(json.dumps({"imports": imports, "gc": gc_before_ahead, "ahead": ahead,
+gc_before_late = spent[0]
+from vpcframe.pipeline import TRAINING_IMPORTS  # what the job imports after load sessions
+from vpcframe.training.late_imports import import_training_libraries
+late = import_training_libraries(TRAINING_IMPORTS)
+sys.stdout.write(json.dumps({"imports": imports, "gc": gc_before_late, "late": late,
                              "objects": len(gc.get_objects()), "end": time.time()}))
 sys.stdout.flush()
 """
@@ -177,24 +176,24 @@ def main() -> None:
         "",
         "*plain*: the modules a job imports before its first stage, imported as is; *policy*: "
         "the same inside `vpcframe.cli.interpreter.long_lived_imports()` (no collections while "
-        "importing, then `gc.freeze()`, and again at exit). *imported ahead*: then "
+        "importing, then `gc.freeze()`, and again at exit). *training libraries*: then "
         "`vpcframe.pipeline.TRAINING_IMPORTS` (torch, Lightning, the stages on them) through "
-        "`vpcframe.training.import_ahead`, waited for (a job does this while its sessions load). "
+        "`vpcframe.training.late_imports` (a job does this once its sessions are loaded). "
         "*exit*: from the last statement to the end of the process.",
         "",
-        "| variant | imports s | in collections s | imported ahead s | exit s "
+        "| variant | imports s | in collections s | training libraries s | exit s "
         "| objects the collector tracks (frozen ones not counted) |",
         "|---|---|---|---|---|---|",
     ]
     for variant in ("plain", "policy"):
         lines.append(f"| {variant} | {med(variant, 'imports'):.2f} | {med(variant, 'gc'):.2f} | "
-                     f"{med(variant, 'ahead'):.2f} | {med(variant, 'exit'):.2f} | "
+                     f"{med(variant, 'late'):.2f} | {med(variant, 'exit'):.2f} | "
                      f"{med(variant, 'objects'):.0f} |")
     saved = (med("plain", "imports") + med("plain", "exit")) - (
         med("policy", "imports") + med("policy", "exit"))
     lines += ["", f"Saved per process by the policy (imports + exit): **{saved:.2f} s**.", "",
               "## A job's start-up (process start to its first stage)", "",
-              "The tiny synthetic world, caches and store warm, 1 epoch over 5 % of the batches, "
+              "The tiny synthetic world, caches and store warm, 1 epoch over 25 % of the batches, "
               "no plots; seconds from the process start (median over the rounds; target for "
               "`[1/7]`: ≤ 3 s).", "",
               "| checkout | `[1/7] load sessions` s | `[2/7]` s | end s |", "|---|---|---|---|"]
@@ -205,7 +204,10 @@ def main() -> None:
     if args.baseline:
         ratio = statistics.median(row["stage 1"] for row in jobs["this checkout"]) / \
             statistics.median(row["stage 1"] for row in jobs["baseline"])
-        lines += ["", f"Start-up, this checkout / baseline: **{ratio:.2f}**."]
+        ends = [t["end"] / b["end"] for t, b in zip(jobs["this checkout"], jobs["baseline"])]
+        lines += ["", f"Start-up, this checkout / baseline: **{ratio:.2f}**; the whole job, "
+                  f"median of the rounds' ratios: **{statistics.median(ends):.2f}** "
+                  f"({min(ends):.2f}-{max(ends):.2f})."]
     lines += ["", "## Light commands (wall seconds, median)", "", "| command | wall s |", "|---|---|"]
     lines += [f"| `{name}` | {wall:.2f} |" for name, wall in walls.items()]
     args.out.write_text("\n".join(lines) + "\n")

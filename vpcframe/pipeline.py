@@ -29,15 +29,15 @@ from vpcframe.stages.sessions import load_sessions
 from vpcframe.tracking import names
 from vpcframe.tracking.recorder import RunRecorder, partition_metrics
 from vpcframe.tracking.stage_clock import StageClock
-from vpcframe.training import import_ahead
+from vpcframe.training.late_imports import import_training_libraries
 from vpcframe.types import Session, SessionPair
 
 if TYPE_CHECKING:  # torch and Lightning: imported once the sessions are loaded
     from vpcframe.training.job_checkpoints import JobCheckpoints
     from vpcframe.training.module import PlaceClassifier
 
-#: What the rounds import (torch, Lightning and the stages on them), imported in the background
-#: while the sessions load (:mod:`vpcframe.training.import_ahead`); torch first.
+#: What the rounds import (torch, Lightning and the stages on them), imported once the sessions
+#: are loaded (:mod:`vpcframe.training.late_imports`); torch first.
 TRAINING_IMPORTS = ("torch", "pytorch_lightning", "vpcframe.features.cache",
                     "vpcframe.discovery.descriptors", "vpcframe.stages.finetune",
                     "vpcframe.stages.evaluate", "vpcframe.training.logger")
@@ -63,7 +63,6 @@ def run_experiment(run: RunConfig, recorder: RunRecorder,
     (``None``: none are written and the fit starts from scratch).
     """
     _seed_python_and_numpy(run.seed)
-    import_ahead.start(TRAINING_IMPORTS)
     clock = StageClock()
 
     clock.start("load sessions")
@@ -190,18 +189,16 @@ def _seed_python_and_numpy(seed: int) -> None:
 
 
 def _torch_ready(run: RunConfig) -> None:
-    """Before the run's first use of torch: the background import done
-    (:mod:`vpcframe.training.import_ahead`), torch's generator seeded with the run's seed and its
-    thread count set (``trainer.num_threads``)."""
-    waited = import_ahead.wait()
+    """Before the run's first use of torch, once the sessions are loaded: torch and Lightning
+    imported (:mod:`vpcframe.training.late_imports`), torch's generator seeded with the run's
+    seed and its thread count set (``trainer.num_threads``)."""
+    import_training_libraries(TRAINING_IMPORTS)
     import torch
 
     from vpcframe.stages.finetune import apply_num_threads
 
     torch.manual_seed(run.seed)
     apply_num_threads(run.config.trainer)
-    if waited >= 0.1:
-        log.debug("waited %.1f s for torch and Lightning to be imported", waited)
 
 
 def _require(checkpoint: Path | None, index: int) -> Path:

@@ -3,7 +3,7 @@
 Made once a job's run exists (:meth:`vpcframe.tracking.job.Job.begin`, before the first stage)
 and handed to the fit (:mod:`vpcframe.training.checkpoints` writes them). It imports neither
 torch nor Lightning: a job reaches its first stage without them
-(:mod:`vpcframe.training.import_ahead`).
+(:mod:`vpcframe.training.late_imports`).
 """
 
 from __future__ import annotations

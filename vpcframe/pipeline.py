@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import os
 import random
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -178,14 +179,18 @@ def initial_classifier(run: RunConfig, n_classes: int,
 
 
 def _seed_python_and_numpy(seed: int) -> None:
-    """What ``pytorch_lightning.seed_everything(seed, workers=True)`` does, but torch's
-    generator, which :func:`_torch_ready` seeds once torch is imported (nothing draws from it
-    before): Python's and NumPy's global generators, ``PL_GLOBAL_SEED`` and ``PL_SEED_WORKERS``
-    (read by Lightning's dataloader worker seeding)."""
+    """What ``pytorch_lightning.seed_everything(seed, workers=True)`` does: Python's and NumPy's
+    global generators, ``PL_GLOBAL_SEED`` and ``PL_SEED_WORKERS`` (read by Lightning's
+    dataloader worker seeding), and torch's generator if torch is imported already (a plugin
+    did, or an earlier job of this process); otherwise :func:`_torch_ready` seeds it once torch
+    is imported, and nothing can have drawn from it before."""
     os.environ["PL_GLOBAL_SEED"] = str(seed)
     random.seed(seed)
     np.random.seed(seed)
     os.environ["PL_SEED_WORKERS"] = "1"
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.manual_seed(seed)
 
 
 def _torch_ready(run: RunConfig) -> None:

@@ -63,7 +63,7 @@ def run_experiment(run: RunConfig, recorder: RunRecorder,
     and ``val/`` curves go to the recorder's run. ``checkpoints``: the job's resume checkpoints
     (``None``: none are written and the fit starts from scratch).
     """
-    _seed_python_and_numpy(run.seed)
+    _seed_generators(run.seed)
     clock = StageClock()
 
     clock.start("load sessions")
@@ -178,7 +178,7 @@ def initial_classifier(run: RunConfig, n_classes: int,
     return model
 
 
-def _seed_python_and_numpy(seed: int) -> None:
+def _seed_generators(seed: int) -> None:
     """What ``pytorch_lightning.seed_everything(seed, workers=True)`` does: Python's and NumPy's
     global generators, ``PL_GLOBAL_SEED`` and ``PL_SEED_WORKERS`` (read by Lightning's
     dataloader worker seeding), and torch's generator if torch is imported already (a plugin

@@ -23,6 +23,7 @@ def check_extractor(cls: type, name: str = "extractor_under_test", batch: int = 
     assert isinstance(cls, type) and issubclass(cls, Extractor), f"{cls!r} is not an Extractor subclass"
     label = _label(cls, params)
     extractor = _build(cls, name, params)
+    extractor.check_weights()  # what a run calls first
     extractor.ensure_weights()
     size, dim = int(extractor.input_size), int(extractor.descriptor_dim)
     assert size >= 1 and dim >= 1, f"{label}: input_size {size}, descriptor_dim {dim}"

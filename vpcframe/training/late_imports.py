@@ -8,7 +8,7 @@ that much sooner, and a job whose data cannot be loaded fails before paying for 
 
 They are imported in the calling thread. Importing them in a background thread while the
 sessions load was measured and dropped: the two threads contend for the interpreter lock and
-the job reached its second stage 1-3 s *later* (``BENCHMARKS.md``, issue 25).
+the job reached its second stage 0.7-3 s *later* (``BENCHMARKS.md``, issue 25).
 
 While they import the collector is paused, then the objects alive are frozen (:func:`gc.freeze`),
 as the job's first imports are (``vpcframe/cli/interpreter.py``, whose safety argument applies

@@ -69,10 +69,8 @@ class TorchExtractor(Extractor):
         if not isinstance(config, config_class):
             raise TypeError(f"{type(self).__name__} needs a {config_class.__name__}, "
                             f"got {type(config).__name__}")
-        if self._weights(config) == "path" and not self._weights_file(config).is_file():
-            raise FileNotFoundError(
-                f"extractor.weights_path: no weights file at {str(self._weights_file(config))!r} "
-                "(extractor.weights=path needs a state dict saved with torch.save)")
+        if self._weights(config) == "path":
+            self._require_weights_file(config)
         super().__init__(config)
         self._state_memo: dict[str, torch.Tensor] | None = None
 
@@ -84,6 +82,14 @@ class TorchExtractor(Extractor):
     @staticmethod
     def _weights_file(config: Any) -> Path:
         return Path(str(config.weights_path)).expanduser()
+
+    @classmethod
+    def _require_weights_file(cls, config: Any) -> None:
+        """Raise :class:`FileNotFoundError` naming ``extractor.weights_path`` if it names no file."""
+        if not cls._weights_file(config).is_file():
+            raise FileNotFoundError(
+                f"extractor.weights_path: no weights file at {str(cls._weights_file(config))!r} "
+                "(extractor.weights=path needs a state dict saved with torch.save)")
 
     # -- identity -------------------------------------------------------------------------------
     @property
@@ -167,9 +173,7 @@ class TorchExtractor(Extractor):
         if self.network is None or weights == "none" or self._state_memo is not None:
             return
         if weights == "path":
-            path = Path(str(self.config.weights_path)).expanduser()
-            if not path.is_file():
-                raise FileNotFoundError(f"extractor.weights_path: no weights file at {str(path)!r}")
+            self._require_weights_file(self.config)
             return
         local_file = getattr(self.network.imagenet, "local_file", None)
         if local_file is None:

@@ -60,6 +60,31 @@ def test_second_load_reuses_the_generated_world(tiny_pair, shared_cache, monkeyp
     assert bigger.train.images.shape[1:] == (96, 96, 3)
 
 
+#: Builds the tiny dataset and loads it from the cache of argv[1] in a fresh interpreter, then
+#: prints which of the generator's modules that imported.
+CACHED_LOAD = """
+import sys
+from vpcframe_synthetic.config import SyntheticConfig
+from vpcframe_synthetic.plugin import SyntheticDataset
+pair = SyntheticDataset(SyntheticConfig(name="synthetic", preset="tiny")).load(64, sys.argv[1])
+assert len(pair.train.images) == 300
+generator = ("world", "render", "sessions", "preview", "coverage", "routes", "buildings")
+print(sorted(m for m in generator if "vpcframe_synthetic." + m in sys.modules))
+"""
+
+
+def test_a_cached_world_loads_without_importing_the_generator(tiny_pair, shared_cache):
+    """Every job after the first finds its world by its parameters: the renderer and the world
+    builder (scipy, matplotlib; ~0.2-0.6 s to import) stay out of its start-up."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", CACHED_LOAD, str(shared_cache)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "[]", proc.stdout
+
+
 def test_poses_match_what_was_rendered(tiny_pair):
     """The loader's interpolated poses agree with the generator's exact ones."""
     from synthetic_helpers import plans

@@ -24,7 +24,7 @@ import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -40,11 +40,12 @@ from vpcframe.api import (
 from vpcframe_synthetic.camera import Camera
 from vpcframe_synthetic.config import SyntheticConfig
 from vpcframe_synthetic.presets import TUNING_FIELDS, WorldPreset
-from vpcframe_synthetic.preview import sample_places, write_map_picture
-from vpcframe_synthetic.render import Renderer
-from vpcframe_synthetic.sessions import SessionPlan, SessionSpec, plan_sessions
+from vpcframe_synthetic.session_spec import SessionSpec
 from vpcframe_synthetic.weather import WEATHERS
-from vpcframe_synthetic.world import World, generate_world
+
+if TYPE_CHECKING:  # the generator itself (scipy, matplotlib): imported by write_world
+    from vpcframe_synthetic.sessions import SessionPlan
+    from vpcframe_synthetic.world import World
 
 log = logging.getLogger(__name__)
 
@@ -116,6 +117,8 @@ class GenerationParams:
 
 def _render_session(world: World, plan: SessionPlan, index: int, params: GenerationParams,
                     out_dir: Path, progress: bool) -> None:
+    from vpcframe_synthetic.render import Renderer
+
     spec = plan.spec
     renderer = Renderer(world, WEATHERS[spec.weather], params.camera)
     write_nclt_groundtruth(out_dir, spec.date, plan.gt_rows)
@@ -154,7 +157,15 @@ def _summary(world: World, plans: list[SessionPlan], params: GenerationParams) -
 def write_world(params: GenerationParams, out_dir: Path, progress: bool = True) -> dict:
     """Generate the world of ``params`` into ``out_dir`` (the NCLT layout, the campus picture
     and ``world.json``). Returns the summary written to ``world.json``. Does not write the
-    completion marker (see :func:`ensure_world`)."""
+    completion marker (see :func:`ensure_world`).
+
+    The only function here that imports the generator (scipy, matplotlib): finding a cached
+    world from its parameters (:class:`GenerationParams`, :func:`ensure_world`) does not."""
+    from vpcframe_synthetic.preview import sample_places, write_map_picture
+    from vpcframe_synthetic.render import Renderer
+    from vpcframe_synthetic.sessions import plan_sessions
+    from vpcframe_synthetic.world import generate_world
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     world = generate_world(params.preset, params.world_seed)

@@ -9,17 +9,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from datetime import datetime, timedelta, timezone
 
 import numpy as np
 
 from vpcframe_synthetic import routes
 from vpcframe_synthetic.coverage import Overlap, pose_overlap
+from vpcframe_synthetic.session_spec import SessionSpec, start_utime
 from vpcframe_synthetic.trajectory import DriveStyle, Trajectory, make_trajectory
-from vpcframe_synthetic.weather import WEATHERS
 from vpcframe_synthetic.world import World
 
-ROLES = ("train", "test")
 #: How each role drives (the test robot is a little faster and keeps further right).
 STYLES = {
     "train": DriveStyle(cruise_mps=1.25, lane_m=0.7, stop_every_m=90.0),
@@ -27,30 +25,6 @@ STYLES = {
 }
 #: Leading ground-truth rows written as NaN (NCLT's files start like that).
 NAN_ROWS = 12
-#: Local time of day the sessions start (UTC hours), so utimes look like NCLT's.
-START_HOUR_UTC = 15
-
-
-@dataclass(frozen=True)
-class SessionSpec:
-    """One session to generate: ``date`` (``YYYY-MM-DD``, the folder name), ``weather`` (a
-    key of :data:`~vpcframe_synthetic.weather.WEATHERS`), ``role`` (``train`` or
-    ``test``; test routes are drawn against the train route) and ``n_images``."""
-
-    date: str
-    weather: str
-    role: str
-    n_images: int
-
-    def __post_init__(self) -> None:
-        if self.role not in ROLES:
-            raise ValueError(f"session role must be one of {ROLES}, got {self.role!r}")
-        if self.weather not in WEATHERS:
-            raise ValueError(f"session weather must be one of {sorted(WEATHERS)}, "
-                             f"got {self.weather!r}")
-        if not isinstance(self.n_images, int) or self.n_images < 2:
-            raise ValueError(f"a session needs n_images >= 2, got {self.n_images!r}")
-        start_utime(self.date)  # a YYYY-MM-DD date
 
 
 @dataclass(frozen=True)
@@ -81,12 +55,6 @@ class SessionPlan:
 def _style(world: World, role: str) -> DriveStyle:
     """How ``role`` drives ``world``: :data:`STYLES` with the preset's speed variation."""
     return dataclasses.replace(STYLES[role], speed_variation=world.preset.speed_variation)
-
-
-def start_utime(date: str) -> int:
-    """Microseconds since the epoch at ``START_HOUR_UTC`` on ``date`` (``YYYY-MM-DD``)."""
-    day = datetime.strptime(date, "%Y-%m-%d").replace(tzinfo=timezone.utc)
-    return int((day + timedelta(hours=START_HOUR_UTC)).timestamp()) * 1_000_000
 
 
 def _timed(world: World, steps: list[routes.Step], style: DriveStyle,

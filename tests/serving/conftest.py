@@ -25,6 +25,7 @@ class TinyRun:
     metrics: dict[str, float]
     test_images: np.ndarray
     test_logits: np.ndarray
+    stderr: str  # the job's
 
 
 @pytest.fixture(scope="session")
@@ -46,4 +47,4 @@ def tiny_run(tmp_path_factory, shared_cache) -> TinyRun:
     dataset = get_registry().create("dataset", {"name": "synthetic", "preset": "tiny"})
     test = dataset.load(image_size=64, cache_dir=shared_cache).test
     return TinyRun(uri, run.info.run_id, job_dir, run.data.metrics, np.asarray(test.images),
-                   np.load(job_dir / "test_logits.npy"))
+                   np.load(job_dir / "test_logits.npy"), proc.stderr)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -78,6 +79,23 @@ def test_model_folder_holds_signature_example_class_table_and_versions(tiny_run)
     assert medoid["label"] == 0 and medoid["utime"] == classes.loc[0, "medoid_utime"]
     # the job folder holds the same model (vpcframe-predict --model <job folder>)
     assert (tiny_run.job_dir / "model" / "MLmodel").is_file()
+    # writing it copies three local files: no "Downloading artifacts" bars in the job's output
+    assert "Downloading artifacts" not in tiny_run.stderr
+
+
+def test_model_writer_silences_copy_bars_only_where_the_user_left_them_unset(monkeypatch):
+    from mlflow.environment_variables import MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR
+
+    from vpcframe.serving.pyfunc import PROGRESS_BAR_ENV, _no_copy_progress_bars
+
+    monkeypatch.delenv(PROGRESS_BAR_ENV, raising=False)
+    with _no_copy_progress_bars():
+        assert MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR.get() is False
+    assert PROGRESS_BAR_ENV not in os.environ
+    monkeypatch.setenv(PROGRESS_BAR_ENV, "true")
+    with _no_copy_progress_bars():
+        assert MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR.get() is True
+    assert os.environ[PROGRESS_BAR_ENV] == "true"
 
 
 def test_registered_model_version_predicts_like_the_run(tiny_run):

@@ -11,7 +11,9 @@ table; param ``top_k``.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import warnings
 from importlib.metadata import version
 from pathlib import Path
@@ -24,6 +26,9 @@ import pandas as pd
 MODEL_ARTIFACT = "model"
 NETWORK_FILE, CLASSES_FILE, META_FILE = "network.pt", "classes.csv", "model.json"
 DEFAULT_TOP_K = 5
+#: MLflow's switch for its artifact progress bars; off while the model folder is written (it
+#: copies three local files and would print "Downloading artifacts" three times) unless set.
+PROGRESS_BAR_ENV = "MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR"
 
 
 def resize_batch(images: Any, size: int) -> np.ndarray:
@@ -107,7 +112,8 @@ def save_place_model(path: Path, network, classes: pd.DataFrame, meta: dict[str,
     from vpcframe.serving.topk import topk_frame
 
     top_k = int(meta.setdefault("top_k", DEFAULT_TOP_K))
-    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+    with (tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings(),
+          _no_copy_progress_bars()):
         warnings.simplefilter("ignore")  # torch.jit's deprecation, MLflow's integer-column hint
         files = {key: Path(tmp) / name for key, name in
                  (("network", NETWORK_FILE), ("classes", CLASSES_FILE), ("meta", META_FILE))}
@@ -125,3 +131,17 @@ def save_place_model(path: Path, network, classes: pd.DataFrame, meta: dict[str,
             pip_requirements=[f"vpcframe=={__version__}", f"torch=={version('torch')}",
                               f"mlflow=={mlflow.__version__}", "pandas", "pillow"])
     return Path(path)
+
+
+@contextlib.contextmanager
+def _no_copy_progress_bars():
+    """MLflow's artifact progress bars off for the block, unless the user set
+    ``MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR`` (then theirs holds); the environment as before after."""
+    if PROGRESS_BAR_ENV in os.environ:
+        yield
+        return
+    os.environ[PROGRESS_BAR_ENV] = "false"
+    try:
+        yield
+    finally:
+        os.environ.pop(PROGRESS_BAR_ENV, None)

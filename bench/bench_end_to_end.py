@@ -39,7 +39,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from machine import machine_line
+from machine import machine_line, speed_probe
 
 REPO = Path(__file__).resolve().parents[1]
 TRAIN_DATE, TEST_DATE = "2012-03-31", "2012-08-04"
@@ -120,20 +120,6 @@ def _cpu_jiffies() -> tuple[int, int]:
     with open("/proc/stat") as f:
         fields = [int(x) for x in f.readline().split()[1:]]
     return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
-
-
-def speed_probe() -> float:
-    """Seconds of a fixed compute load (float32 1024² matmuls on all cores): this VM's CPU speed
-    drifts over minutes, by as much as the runs' spread; logged beside each run to tell the
-    machine's drift from the program's."""
-    import torch
-
-    a = torch.randn(1024, 1024, generator=torch.Generator().manual_seed(0))
-    a @ a  # warm
-    t0 = time.perf_counter()
-    for _ in range(40):
-        a @ a
-    return time.perf_counter() - t0
 
 
 def run_measured(cmd: list[str], env: dict, log_path: Path) -> tuple[float, float, float, int]:

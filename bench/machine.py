@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import subprocess
+import time
 
 
 def cpu_model() -> str:
@@ -19,6 +21,28 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def speed_probe() -> float:
+    """Seconds of a fixed compute load (40 float32 1024² matmuls on all cores). Two VMs that
+    lscpu names alike can differ ~2× in speed, and one VM drifts over minutes: the probe tells
+    them apart (logged beside each run by ``bench_end_to_end.py``, and in :func:`machine_line`)."""
+    import torch
+
+    a = torch.randn(1024, 1024, generator=torch.Generator().manual_seed(0))
+    a @ a  # warm
+    t0 = time.perf_counter()
+    for _ in range(40):
+        a @ a
+    return time.perf_counter() - t0
+
+
+@functools.cache
+def _probe_best_of_3() -> float:
+    return min(speed_probe() for _ in range(3))
+
+
 def machine_line() -> str:
-    """``CPU `<model>` (N cores)``: the phrase every report starts its setup line with."""
-    return f"CPU `{cpu_model()}` ({os.cpu_count()} cores)"
+    """``CPU `<model>` (N cores; speed probe S s)``: the phrase every report starts its setup
+    line with; the probe (best of 3, measured once per process, when the report is written)
+    compares machines that share a model name."""
+    return (f"CPU `{cpu_model()}` ({os.cpu_count()} cores; speed probe {_probe_best_of_3():.2f} s, "
+            f"lower is faster: `bench/machine.py`)")

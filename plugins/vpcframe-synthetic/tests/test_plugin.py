@@ -75,7 +75,7 @@ print(sorted(m for m in generator if "vpcframe_synthetic." + m in sys.modules))
 
 def test_a_cached_world_loads_without_importing_the_generator(tiny_pair, shared_cache):
     """Every job after the first finds its world by its parameters: the renderer and the world
-    builder (scipy, matplotlib; ~0.2-0.6 s to import) stay out of its start-up."""
+    builder (scipy, matplotlib; 0.15-0.5 s to import) stay out of its start-up."""
     import subprocess
     import sys
 

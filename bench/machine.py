@@ -9,6 +9,19 @@ import subprocess
 import time
 
 
+def vector_isa() -> str:
+    """The widest x86 vector extension lscpu lists (``AVX-512``, ``AVX2``, else ``-``): machines
+    lscpu names alike ("AMD EPYC") come with and without AVX-512, which changes both the speed
+    and torch's kernels (hence the last digits of a result)."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "-"
+    flags = next((line.split(":", 1)[1].split() for line in out.splitlines()
+                  if line.startswith("Flags:")), [])
+    return "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "-"
+
+
 def cpu_model() -> str:
     """``lscpu``'s model name (``platform.processor()`` when lscpu is missing)."""
     try:
@@ -41,8 +54,8 @@ def _probe_best_of_3() -> float:
 
 
 def machine_line() -> str:
-    """``CPU `<model>` (N cores; speed probe S s)``: the phrase every report starts its setup
+    """``CPU `<model>` (N cores, ISA; speed probe S s)``: the phrase every report starts its setup
     line with; the probe (best of 3, measured once per process, when the report is written)
     compares machines that share a model name."""
-    return (f"CPU `{cpu_model()}` ({os.cpu_count()} cores; speed probe {_probe_best_of_3():.2f} s, "
-            f"lower is faster: `bench/machine.py`)")
+    return (f"CPU `{cpu_model()}` ({os.cpu_count()} cores, {vector_isa()}; speed probe "
+            f"{_probe_best_of_3():.2f} s, lower is faster: `bench/machine.py`)")

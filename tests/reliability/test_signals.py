@@ -14,6 +14,12 @@ from reliability_helpers import TINY, job_dirs, only_run, start
 pytestmark = pytest.mark.slow
 
 QUICK_FIT = ["trainer.limit_train_batches=0.25", "plots.enabled=false"]
+# The stage a signal is aimed at must outlast the delay on a fast machine too: QUICK_FIT's fit
+# takes ~1 s and the tiny world's evaluation ~0.4 s on an AVX-512 AMD EPYC (session 13), where
+# the signal then came after the stage. The job is stopped long before 100 epochs end.
+LONG_FIT = ["trainer.max_epochs=100", "plots.enabled=false"]
+# One image at a time through eager torch: ~1.5 s for the 250 test images on that machine.
+SLOW_EVALUATION = [*QUICK_FIT, "data.eval_batch_size=1", "trainer.inference_engine=torch"]
 
 # (case id, signal, extra overrides, log line that says the stage has started, delay after it,
 #  whether the cache must be fresh so that the stage has work to do)
@@ -21,11 +27,11 @@ CASES = [
     ("world-generation", signal.SIGTERM, [], r"generating synthetic world", 0.5, True),
     ("appearance-features", signal.SIGINT, ["strategy=location_appearance"],
      r"\[2/7\] appearance features", 1.0, True),
-    ("fit", signal.SIGTERM, QUICK_FIT, r"Loading `train_dataloader`", 2.0, False),
-    ("fit-sigint", signal.SIGINT, QUICK_FIT, r"Loading `train_dataloader`", 2.0, False),
+    ("fit", signal.SIGTERM, LONG_FIT, r"Loading `train_dataloader`", 2.0, False),
+    ("fit-sigint", signal.SIGINT, LONG_FIT, r"Loading `train_dataloader`", 2.0, False),
     # A closed terminal or ssh session (issue #27 item 7): exit 129, like SIGTERM otherwise.
-    ("fit-sighup", signal.SIGHUP, QUICK_FIT, r"Loading `train_dataloader`", 2.0, False),
-    ("evaluate", signal.SIGTERM, QUICK_FIT, r"\[6/7\] evaluate", 1.0, False),
+    ("fit-sighup", signal.SIGHUP, LONG_FIT, r"Loading `train_dataloader`", 2.0, False),
+    ("evaluate", signal.SIGTERM, SLOW_EVALUATION, r"\[6/7\] evaluate", 0.2, False),
 ]
 
 
@@ -73,7 +79,7 @@ def test_ctrl_c_twice_during_fit_still_ends_the_run(tmp_path, warm_cache):
     signals sent while the main thread is inside one long native call (a convolution on a busy
     machine) reach Python's handler as one, which is an ordinary first Ctrl-C."""
     outputs = tmp_path / "outputs"
-    job = start([*TINY, *QUICK_FIT], outputs, warm_cache)
+    job = start([*TINY, *LONG_FIT], outputs, warm_cache)
     job.wait_for(r"Loading `train_dataloader`")
     time.sleep(2.0)
     job.send(signal.SIGINT)

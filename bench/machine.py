@@ -9,29 +9,27 @@ import subprocess
 import time
 
 
+@functools.cache
+def _lscpu() -> dict[str, str]:
+    """lscpu's ``Field: value`` lines as a dict (empty when lscpu is missing or fails)."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return {}
+    return dict(line.split(":", 1) for line in out.splitlines() if ":" in line)
+
+
 def vector_isa() -> str:
     """The widest x86 vector extension lscpu lists (``AVX-512``, ``AVX2``, else ``-``): machines
     lscpu names alike ("AMD EPYC") come with and without AVX-512, which changes both the speed
     and torch's kernels (hence the last digits of a result)."""
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return "-"
-    flags = next((line.split(":", 1)[1].split() for line in out.splitlines()
-                  if line.startswith("Flags:")), [])
+    flags = _lscpu().get("Flags", "").split()
     return "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "-"
 
 
 def cpu_model() -> str:
     """``lscpu``'s model name (``platform.processor()`` when lscpu is missing)."""
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return platform.processor() or "unknown"
-    for line in out.splitlines():
-        if line.startswith("Model name:"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown"
+    return _lscpu().get("Model name", "").strip() or platform.processor() or "unknown"
 
 
 def speed_probe() -> float:

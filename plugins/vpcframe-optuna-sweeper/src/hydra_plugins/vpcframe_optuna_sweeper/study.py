@@ -9,6 +9,7 @@ command resumes the study where it stopped and no COMPLETE trial is run twice.
 
 
 import logging
+import time
 from pathlib import Path
 from typing import Any
 
@@ -66,14 +67,52 @@ def storage_url(cfg: Any, sweep_dir: Path) -> str:
     return f"sqlite:///{sweep_dir.resolve() / 'optuna.db'}"
 
 
+#: Tries at opening a storage whose schema another process is creating at the same moment.
+SCHEMA_RACE_TRIES = 6
+
+
 def make_storage(url: str, cfg: Any) -> Any:
-    """An RDB storage with heartbeats (trials of a dead process go FAIL after ``grace_period``)."""
+    """An RDB storage with heartbeats (trials of a dead process go FAIL after ``grace_period``).
+
+    Several sweeper processes may open one new storage at once (``hydra.sweeper.storage`` shared
+    by two commands): Optuna creates the tables, then stamps the schema version, each step checked
+    first and then done, so the slower process fails with "table ... already exists" or a
+    duplicate version row. When the schema has appeared meanwhile, that failure is the race and
+    opening it again succeeds (everything is then found); any other failure is raised at once.
+    """
     import optuna
+    import sqlalchemy.exc
 
     engine = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
-    return optuna.storages.RDBStorage(url, engine_kwargs=engine,
-                                      heartbeat_interval=int(cfg.heartbeat_interval),
-                                      grace_period=int(cfg.grace_period))
+    for attempt in range(SCHEMA_RACE_TRIES):
+        try:
+            return optuna.storages.RDBStorage(url, engine_kwargs=engine,
+                                              heartbeat_interval=int(cfg.heartbeat_interval),
+                                              grace_period=int(cfg.grace_period))
+        except sqlalchemy.exc.DBAPIError as exc:
+            if attempt + 1 == SCHEMA_RACE_TRIES or not _schema_exists(url, engine):
+                raise
+            log.info("study storage %s: its schema was being created by another process (%s); "
+                     "opening it again", _safe_url(url), type(exc.orig).__name__)
+            time.sleep(0.05 * 2**attempt)
+    raise AssertionError("unreachable")
+
+
+def _schema_exists(url: str, engine_kwargs: dict) -> bool:
+    """Whether ``url`` holds any of Optuna's tables or its schema stamp yet (False when it cannot
+    even be read: then the failure was not a race)."""
+    import sqlalchemy
+    from optuna.storages._rdb import models
+
+    try:
+        engine = sqlalchemy.create_engine(url, **engine_kwargs)
+        try:
+            names = set(sqlalchemy.inspect(engine).get_table_names())
+        finally:
+            engine.dispose()
+    except sqlalchemy.exc.SQLAlchemyError:
+        return False
+    return bool(names & {*models.BaseModel.metadata.tables, "alembic_version"})
 
 
 def make_pruner(name: str, args: dict) -> Any:

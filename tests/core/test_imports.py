@@ -1,6 +1,6 @@
 """The quick commands (`vpcframe --cfg job`, `vpcframe --help`, `vpcframe-plugins`) import no heavy
-library: every plugin module is imported by them, so each must import torch, Lightning, MLflow
-and scikit-learn only inside the functions that use them."""
+library: every plugin module is imported by them, so each must import torch, Lightning, MLflow,
+scikit-learn, SciPy and pandas only inside the functions that use them."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-HEAVY = ("torch", "pytorch_lightning", "lightning", "mlflow", "sklearn")
+HEAVY = ("torch", "pytorch_lightning", "lightning", "mlflow", "sklearn", "scipy", "pandas")
 
 # Runs a console-script entry point as the installed script would, then (at exit, after Hydra
 # or argparse called sys.exit) writes the top-level names of every imported module to a file.

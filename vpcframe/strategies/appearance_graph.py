@@ -21,10 +21,9 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import ClassVar, Optional
+from typing import TYPE_CHECKING, ClassVar, Optional
 
 import numpy as np
-from scipy import sparse
 
 from vpcframe.strategies.base import CountConfig, PartitionStrategy, key
 from vpcframe.strategies.embedding import embed
@@ -33,6 +32,9 @@ from vpcframe.strategies.stage_bar import stages
 from vpcframe.strategies.threads import single_blas_thread
 from vpcframe.types import Poses
 from vpcframe.validation import check_bool, check_choice, check_int, check_optional_int, check_real
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 log = logging.getLogger(__name__)
 
@@ -86,6 +88,7 @@ def connectivity_graph(points: np.ndarray, n_neighbors: int) -> sparse.csr_matri
 
     ``points`` are ``(N, d)`` in time order; the chain makes the graph connected.
     """
+    from scipy import sparse
     from sklearn.neighbors import kneighbors_graph
 
     n = len(points)

@@ -139,3 +139,21 @@ def test_broken_plugin_only_breaks_runs_that_select_it(plugin_dist):
 
     with pytest.raises(PluginLoadError, match="missing native lib"):
         get_registry().create("strategy", cfg.strategy)
+
+
+def test_registering_again_stores_nothing_unless_the_plugins_changed(plugin_dist):
+    from hydra.core.config_store import ConfigStore
+
+    repo = ConfigStore.instance().repo
+    register_configs(get_registry())
+    location = repo["strategy"]["location.yaml"]
+    register_configs(get_registry())  # the console script's check registers a second time
+    assert repo["strategy"]["location.yaml"] is location
+    plugin_dist("stripes-dist", "1.0", {"vpcframe.strategies": {"stripes": "stripes_again:Stripes"}},
+                {"stripes_again": THIRD_PARTY})
+    register_configs(get_registry())  # a newly installed plugin is stored
+    assert "stripes.yaml" in repo["strategy"]
+    assert compose_config(["strategy=stripes"]).strategy.width_m == 7.5
+    del repo["vpcframe_schema.yaml"]  # a store emptied meanwhile is filled again
+    register_configs(get_registry())
+    assert "vpcframe_schema.yaml" in repo and repo["strategy"]["location.yaml"] is not location

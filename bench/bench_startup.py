@@ -15,7 +15,8 @@ wall time of the light commands.
    with ``--baseline PATH`` the same job from another checkout (e.g. a worktree of an earlier
    commit), alternating, for the ratio.
 3. **Light commands**: ``vpcframe --cfg job``, ``vpcframe --help`` and ``vpcframe-plugins``,
-   wall seconds (median of ``--rounds``); none imports torch (``tests/core/test_imports.py``).
+   wall seconds (median of ``--rounds``; with ``--baseline``, alternating with that checkout's,
+   and their ratio); none imports torch (``tests/core/test_imports.py``).
 
 Usage::
 
@@ -156,8 +157,17 @@ def main() -> None:
         "vpcframe --help": [str(bin_dir / "vpcframe"), "--help"],
         "vpcframe-plugins": [str(bin_dir / "vpcframe-plugins")],
     }
-    walls = {name: statistics.median(command_wall(argv, env) for _ in range(args.rounds))
-             for name, argv in commands.items()}
+    envs = {name: dict(env, PYTHONPATH=os.pathsep.join(
+        [str(checkout), str(checkout / "plugins" / "vpcframe-synthetic" / "src"),
+         os.environ.get("PYTHONPATH", "")])) for name, checkout in checkouts.items()}
+    command_walls: dict[str, dict[str, list[float]]] = {
+        command: {name: [] for name in checkouts} for command in commands}
+    for r in range(args.rounds):
+        for name in (list(checkouts) if r % 2 == 0 else list(checkouts)[::-1]):
+            for command, argv in commands.items():
+                command_walls[command][name].append(command_wall(argv, envs[name]))
+    walls = {command: {name: statistics.median(times) for name, times in by_checkout.items()}
+             for command, by_checkout in command_walls.items()}
     load_after = os.getloadavg()[0]
 
     def med(variant: str, key: str) -> float:
@@ -208,8 +218,15 @@ def main() -> None:
         lines += ["", f"Start-up, this checkout / baseline: **{ratio:.2f}**; the whole job, "
                   f"median of the rounds' ratios: **{statistics.median(ends):.2f}** "
                   f"({min(ends):.2f}-{max(ends):.2f})."]
-    lines += ["", "## Light commands (wall seconds, median)", "", "| command | wall s |", "|---|---|"]
-    lines += [f"| `{name}` | {wall:.2f} |" for name, wall in walls.items()]
+    lines += ["", "## Light commands (wall seconds, median"
+              f"{', alternating with the baseline' if args.baseline else ''})", ""]
+    if args.baseline:
+        lines += ["| command | this checkout s | baseline s | ratio |", "|---|---|---|---|"]
+        lines += [f"| `{command}` | {wall['this checkout']:.2f} | {wall['baseline']:.2f} | "
+                  f"{wall['this checkout'] / wall['baseline']:.2f} |" for command, wall in walls.items()]
+    else:
+        lines += ["| command | wall s |", "|---|---|"]
+        lines += [f"| `{command}` | {wall['this checkout']:.2f} |" for command, wall in walls.items()]
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 

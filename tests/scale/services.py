@@ -219,6 +219,13 @@ class MlflowServer:
     pg_ctl: str
     process: subprocess.Popen | None = None
     log_path: Path | None = None
+    pg_port: int | None = None
+
+    def create_database(self, name: str) -> str:
+        """A new database ``name`` in the server's PostgreSQL; its SQLAlchemy URL."""
+        _run(["runuser", "-u", "postgres", "--", str(Path(self.pg_ctl).with_name("createdb")),
+              "-h", "127.0.0.1", "-p", str(self.pg_port), "-U", "postgres", name])
+        return f"postgresql+psycopg2://postgres@127.0.0.1:{self.pg_port}/{name}"
 
     def stop(self) -> None:
         if self.process is not None:
@@ -270,7 +277,7 @@ def start_mlflow_server(timeout: float = 300) -> MlflowServer:
         as_postgres = ["runuser", "-u", "postgres", "--"]
         _run([*as_postgres, str(pg_bin / "initdb"), "-D", str(pg_data), "-U", "postgres",
               "--auth=trust", "-E", "UTF8"], timeout=300)
-        pg_port = free_port()
+        pg_port = server.pg_port = free_port()
         _run([*as_postgres, server.pg_ctl, "-D", str(pg_data), "-l", str(pg_data / "server.log"),
               "-w", "-o", f"-p {pg_port} -k /tmp -c listen_addresses=127.0.0.1", "start"],
              timeout=300)

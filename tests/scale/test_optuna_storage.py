@@ -1,9 +1,9 @@
 """hydra/sweeper=vpc_optuna's study storage opened by several processes at the same instant (two
-sweeper commands sharing ``hydra.sweeper.storage``), and a storage that cannot be opened at all."""
+sweeper commands sharing ``hydra.sweeper.storage``; SQLite, and PostgreSQL as the ``postgres``
+tests start it), and a storage that cannot be opened at all."""
 
 from __future__ import annotations
 
-import sqlite3
 import subprocess
 import sys
 import textwrap
@@ -31,29 +31,44 @@ OPENER = textwrap.dedent("""
 """)
 
 
-def test_processes_opening_one_new_storage_at_once_all_open_it(tmp_path):
+def _open_at_once(urls: list[str]) -> None:
+    """3 processes open each of ``urls`` (new storages) at one instant, the next one 0.75 s later
+    (a busy spin, so they start within microseconds): every open succeeds, and each storage
+    holds one schema stamp and one version row. Before the fix about a third of such opens
+    failed on SQLite ("table ... already exists", a duplicate ``alembic_version`` row)."""
     import json
 
-    # 3 processes, 4 new SQLite files, each file opened by all three at one instant (a busy spin,
-    # so they start within microseconds); before the fix about a third of such opens failed.
+    import sqlalchemy
+
     start = time.time() + 8  # after the three interpreters have imported optuna
-    plan = [(f"sqlite:///{tmp_path / f'study{i}.db'}", start + 0.75 * i) for i in range(4)]
+    plan = [(url, start + 0.75 * i) for i, url in enumerate(urls)]
     procs = [subprocess.Popen([sys.executable, "-c", OPENER, json.dumps(plan)], text=True,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(3)]
     results = [p.communicate(timeout=120) for p in procs]
     lines = [line for out, _ in results for line in out.splitlines()]
-    assert lines == ["ok"] * 12, (lines, [err[-2000:] for _, err in results])
+    assert lines == ["ok"] * (3 * len(urls)), (lines, [err[-2000:] for _, err in results])
     assert all(p.returncode == 0 for p in procs)
-    for url, _ in plan:
-        with sqlite3.connect(url.removeprefix("sqlite:///")) as db:
-            assert db.execute("select count(*) from alembic_version").fetchone() == (1,)
-            assert db.execute("select count(*) from version_info").fetchone() == (1,)
+    for url in urls:
+        engine = sqlalchemy.create_engine(url)
+        with engine.connect() as db:
+            for table in ("alembic_version", "version_info"):
+                assert db.execute(sqlalchemy.text(f"select count(*) from {table}")).scalar() == 1
+        engine.dispose()
     import optuna
 
     # and the storage is one Optuna can use
-    study = optuna.create_study(storage=plan[0][0], study_name="after")
+    study = optuna.create_study(storage=urls[0], study_name="after")
     study.optimize(lambda trial: trial.suggest_float("x", 0, 1), n_trials=2)
-    assert len(optuna.load_study(study_name="after", storage=plan[0][0]).trials) == 2
+    assert len(optuna.load_study(study_name="after", storage=urls[0]).trials) == 2
+
+
+def test_processes_opening_one_new_sqlite_storage_at_once_all_open_it(tmp_path):
+    _open_at_once([f"sqlite:///{tmp_path / f'study{i}.db'}" for i in range(4)])
+
+
+@pytest.mark.postgres
+def test_processes_opening_one_new_postgresql_storage_at_once_all_open_it(mlflow_server):
+    _open_at_once([mlflow_server.create_database(f"optuna_race_{i}") for i in range(3)])
 
 
 def test_a_storage_that_cannot_be_opened_fails_at_once_without_retrying(tmp_path, monkeypatch):

@@ -36,18 +36,18 @@ def register_configs(registry: PluginRegistry | None = None) -> list[PluginLoadE
     register_resolvers()
     registry = registry or get_registry()
     cs = ConfigStore.instance()
-    nodes: list[tuple[str, str, object, str | None]] = []
+    nodes: list[tuple[str, str, type | None, str | None]] = []  # group, name, class, package
     errors: list[PluginLoadError] = []
     for kind, spec in KINDS.items():
         # Metrics are chosen as a list (metrics=[sr,nsr,...]); each lands in its own key.
         for name in registry.names(kind):
             package = f"metrics.{name}" if kind == "metric" else None
+            cls: type | None = None
             try:
-                source: object = registry.load(kind, name)
+                cls = registry.load(kind, name)
             except PluginLoadError as exc:
                 errors.append(exc)
-                source = None
-            nodes.append((spec.config_group, name, source, package))
+            nodes.append((spec.config_group, name, cls, package))
     stored = tuple(nodes)
     if (_last_stored is not None and _last_stored[0] is cs and _last_stored[1] == stored
             and f"{SCHEMA_NAME}.yaml" in cs.repo):

@@ -108,9 +108,9 @@ def test_sigkilled_job_is_ended_failed_by_cleanup(tmp_path, warm_cache):
 
     outputs = tmp_path / "outputs"
     uri = f"sqlite:///{outputs}/mlflow.db"
-    job = start([*TINY, *QUICK_FIT], outputs, warm_cache)
+    job = start([*TINY, *LONG_FIT], outputs, warm_cache)
     job.wait_for(r"Loading `train_dataloader`")
-    live = start([*TINY, *QUICK_FIT, "seed=1"], outputs, warm_cache)
+    live = start([*TINY, *LONG_FIT, "seed=1"], outputs, warm_cache)  # still running at the cleanup
     live.wait_for(r"\[1/7\] load sessions")
     assert job.proc.poll() is None, "the first job ended before it could be killed"
     job.send(signal.SIGKILL)
@@ -153,7 +153,7 @@ def test_signalled_sweep_ends_its_parent_killed(tmp_path, warm_cache):
     from vpcframe.tracking import names
 
     outputs = tmp_path / "outputs"
-    job = start(["-m", *TINY, *QUICK_FIT, "seed=0,1"], outputs, warm_cache)
+    job = start(["-m", *TINY, *LONG_FIT, "seed=0,1"], outputs, warm_cache)
     job.wait_for(r"Loading `train_dataloader`")
     time.sleep(2.0)
     job.send(signal.SIGTERM)

@@ -21,7 +21,8 @@ OPENER = textwrap.dedent("""
 
     cfg = SimpleNamespace(heartbeat_interval=60, grace_period=120)
     for url, at in json.loads(sys.argv[1]):
-        while time.time() < at:
+        time.sleep(max(0.0, at - time.time() - 0.05))
+        while time.time() < at:  # the last 50 ms spun, so the processes start together
             pass
         try:
             make_storage(url, cfg)
@@ -33,7 +34,7 @@ OPENER = textwrap.dedent("""
 
 def _open_at_once(urls: list[str]) -> None:
     """3 processes open each of ``urls`` (new storages) at one instant, the next one 0.75 s later
-    (a busy spin, so they start within microseconds): every open succeeds, and each storage
+    (the last 50 ms in a busy spin, so they start within microseconds): every open succeeds, and each storage
     holds one schema stamp and one version row. Before the fix about a third of such opens
     failed on SQLite ("table ... already exists", a duplicate ``alembic_version`` row)."""
     import json
@@ -66,6 +67,7 @@ def test_processes_opening_one_new_sqlite_storage_at_once_all_open_it(tmp_path):
     _open_at_once([f"sqlite:///{tmp_path / f'study{i}.db'}" for i in range(4)])
 
 
+@pytest.mark.slow  # starts PostgreSQL: make test-long
 @pytest.mark.postgres
 def test_processes_opening_one_new_postgresql_storage_at_once_all_open_it(mlflow_server):
     _open_at_once([mlflow_server.create_database(f"optuna_race_{i}") for i in range(3)])

@@ -34,9 +34,10 @@ OPENER = textwrap.dedent("""
 
 def _open_at_once(urls: list[str]) -> None:
     """3 processes open each of ``urls`` (new storages) at one instant, the next one 0.75 s later
-    (the last 50 ms in a busy spin, so they start within microseconds): every open succeeds, and each storage
-    holds one schema stamp and one version row. Before the fix about a third of such opens
-    failed on SQLite ("table ... already exists", a duplicate ``alembic_version`` row)."""
+    (the last 50 ms in a busy spin, so they start within microseconds): every open succeeds, and
+    each storage holds one schema stamp and one version row. Before the fix about a third of such
+    opens failed ("table ... already exists", a duplicate ``alembic_version`` row, on PostgreSQL
+    a duplicate ``pg_type`` entry)."""
     import json
 
     import sqlalchemy

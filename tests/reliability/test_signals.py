@@ -130,6 +130,35 @@ def test_sigkilled_job_is_ended_failed_by_cleanup(tmp_path, warm_cache):
     assert alive.info.status == "RUNNING" and owner.STALE_TAG not in alive.data.tags
 
 
+def test_sigkilled_sweep_leaves_no_run_running_after_cleanup(tmp_path, warm_cache):
+    """SIGKILL to a sweep's process during its first job (basic launcher: the job runs in that
+    process): `vpcframe-runs cleanup` ends both the job's run and the sweep's parent run FAILED,
+    each tagged with why (the parent is owned by the sweep's process as a job's run is by the
+    job's; before, the parent stayed RUNNING for ever)."""
+    from vpcframe.testing import console_script
+    from vpcframe.tracking import names, owner
+
+    outputs = tmp_path / "outputs"
+    uri = f"sqlite:///{outputs}/mlflow.db"
+    job = start(["-m", *TINY, *LONG_FIT, "seed=0,1"], outputs, warm_cache)
+    job.wait_for(r"Loading `train_dataloader`")
+    job.send(signal.SIGKILL)
+    job.finish(60)
+    client = MlflowClient(uri)
+    experiment = client.get_experiment_by_name("vpcframe").experiment_id
+    assert {r.info.status for r in client.search_runs([experiment])} == {"RUNNING"}
+    cleanup = subprocess.run([console_script("vpcframe-runs"), "cleanup", "--tracking-uri", uri],
+                             capture_output=True, text=True, timeout=120)
+    assert cleanup.returncode == 0, cleanup.stderr
+    assert "2 stale run(s) ended FAILED" in cleanup.stdout, cleanup.stdout
+    runs = client.search_runs([experiment])
+    (parent,) = [r for r in runs if r.data.tags.get(names.SWEEP_PARENT_TAG) == "true"]
+    (child,) = [r for r in runs if r.data.tags.get(names.PARENT_RUN_TAG) == parent.info.run_id]
+    for run in (parent, child):
+        assert run.info.status == "FAILED" and run.info.end_time is not None
+        assert f"owner process {job.proc.pid}" in run.data.tags[owner.STALE_TAG]
+
+
 def test_a_reused_pid_is_not_the_owner():
     """A live pid whose start time differs from the recorded one is another process."""
     import os

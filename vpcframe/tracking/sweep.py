@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from vpcframe.tracking import names, sweep_summary
+from vpcframe.tracking import names, owner, sweep_summary
 from vpcframe.tracking.sweep_labels import sweep_overrides, sweep_title, swept_keys
 
 if TYPE_CHECKING:  # mlflow is imported when a sweep starts, not when Hydra builds the callback
@@ -66,7 +66,10 @@ class MlflowSweepCallback(Callback):
         job = Job.for_sweep(config)
         _report_options(config, "check")  # a bad group-by key fails before any job runs
         tags = _sweep_tags(config, job.redactor)
-        run = job.start_run(tags[names.SWEEP_TAG], {names.SWEEP_PARENT_TAG: "true", **tags})
+        # Owned by this process like a job's run, so a SIGKILLed sweep's parent is ended FAILED
+        # by the next job's stale-run check or `vpcframe-runs cleanup` (vpcframe.tracking.owner).
+        run = job.start_run(tags[names.SWEEP_TAG],
+                            {names.SWEEP_PARENT_TAG: "true", **tags, **owner.owner_tags()})
         run.log_params({names.SWEEP_OVERRIDES_PARAM: job.overrides or "(none)"})
         self._run = run
         _OPEN[:] = [self]

@@ -1,6 +1,7 @@
 """Which process owns a RUNNING run, and ending the runs whose owner is gone.
 
-A process killed with SIGKILL (or by the OOM killer) cannot end its run. Each job's run is
+A process killed with SIGKILL (or by the OOM killer) cannot end its run. Each job's run, and
+each sweep's parent run (owned by the sweep's process: :mod:`vpcframe.tracking.sweep`), is
 tagged with its owner (:func:`owner_tags`: host, pid, and the process's start time, which
 tells a reused pid apart); :func:`end_stale_runs` (each job once its run exists, and
 ``vpcframe-runs cleanup``) ends ``FAILED``, tagged :data:`STALE_TAG`, the RUNNING runs owned by

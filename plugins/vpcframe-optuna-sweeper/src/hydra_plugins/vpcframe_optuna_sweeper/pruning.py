@@ -22,7 +22,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from hydra_plugins.vpcframe_optuna_sweeper.study import PRUNED_EPOCH_ATTR, make_pruner
+from hydra_plugins.vpcframe_optuna_sweeper.study import PRUNED_EPOCH_ATTR, engine_kwargs, make_pruner
 
 log = logging.getLogger(__name__)
 
@@ -65,10 +65,9 @@ class TrialReporter:
         import optuna
 
         url = self.spec["storage"]
-        engine = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
         study = optuna.load_study(
             study_name=self.spec["study_name"],
-            storage=optuna.storages.RDBStorage(url, engine_kwargs=engine),
+            storage=optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs(url)),
             sampler=optuna.samplers.RandomSampler(),  # a reporter never samples
             pruner=make_pruner(self.spec["pruner"]["name"], self.spec["pruner"]["args"]))
         return optuna.trial.Trial(study, int(self.spec["trial_id"]))

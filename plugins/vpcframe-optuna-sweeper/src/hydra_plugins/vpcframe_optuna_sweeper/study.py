@@ -71,6 +71,12 @@ def storage_url(cfg: Any, sweep_dir: Path) -> str:
 SCHEMA_RACE_TRIES = 6
 
 
+def engine_kwargs(url: str) -> dict:
+    """SQLAlchemy engine options of a study storage: on SQLite, wait up to 60 s for a lock
+    (the sweeper's process and its jobs' reporters write to one file)."""
+    return {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
+
+
 def make_storage(url: str, cfg: Any) -> Any:
     """An RDB storage with heartbeats (trials of a dead process go FAIL after ``grace_period``).
 
@@ -83,7 +89,7 @@ def make_storage(url: str, cfg: Any) -> Any:
     import optuna
     import sqlalchemy.exc
 
-    engine = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
+    engine = engine_kwargs(url)
     for attempt in range(SCHEMA_RACE_TRIES):
         try:
             return optuna.storages.RDBStorage(url, engine_kwargs=engine,

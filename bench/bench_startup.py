@@ -89,14 +89,19 @@ def job_process(variant: str, env: dict) -> dict:
     return row
 
 
+def checkout_env(checkout: Path, base: dict) -> dict:
+    """``base`` with ``checkout``'s package and synthetic plugin first on ``PYTHONPATH``."""
+    return dict(base, PYTHONPATH=os.pathsep.join(
+        [str(checkout), str(checkout / "plugins" / "vpcframe-synthetic" / "src"),
+         os.environ.get("PYTHONPATH", "")]))
+
+
 def job_startup(checkout: Path, work: Path) -> dict:
     """One tiny synthetic job run from ``checkout`` (its package first on ``PYTHONPATH``), its
     outputs, cache and store under ``work``: seconds from the process start to its ``[1/7]``
     and ``[2/7]`` lines (read from its output as they come) and to its end."""
     bin_dir = Path(sys.executable).parent
-    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=os.pathsep.join(
-        [str(checkout), str(checkout / "plugins" / "vpcframe-synthetic" / "src"),
-         os.environ.get("PYTHONPATH", "")]))
+    env = checkout_env(checkout, dict(os.environ, MPLBACKEND="Agg"))
     env.pop("MLFLOW_TRACKING_URI", None)
     argv = [str(bin_dir / "vpcframe"), "dataset=synthetic", "dataset.preset=tiny",
             "trainer.max_epochs=1", "trainer.limit_train_batches=0.25",
@@ -157,9 +162,7 @@ def main() -> None:
         "vpcframe --help": [str(bin_dir / "vpcframe"), "--help"],
         "vpcframe-plugins": [str(bin_dir / "vpcframe-plugins")],
     }
-    envs = {name: dict(env, PYTHONPATH=os.pathsep.join(
-        [str(checkout), str(checkout / "plugins" / "vpcframe-synthetic" / "src"),
-         os.environ.get("PYTHONPATH", "")])) for name, checkout in checkouts.items()}
+    envs = {name: checkout_env(checkout, env) for name, checkout in checkouts.items()}
     command_walls: dict[str, dict[str, list[float]]] = {
         command: {name: [] for name in checkouts} for command in commands}
     for r in range(args.rounds):

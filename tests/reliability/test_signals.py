@@ -144,16 +144,14 @@ def test_sigkilled_sweep_leaves_no_run_running_after_cleanup(tmp_path, warm_cach
     job.wait_for(r"Loading `train_dataloader`")
     job.send(signal.SIGKILL)
     job.finish(60)
-    client = MlflowClient(uri)
-    experiment = client.get_experiment_by_name("vpcframe").experiment_id
-    assert {r.info.status for r in client.search_runs([experiment])} == {"RUNNING"}
+    parent, (child,) = _sweep_runs(outputs)
+    assert parent.info.status == child.info.status == "RUNNING"
     cleanup = subprocess.run([console_script("vpcframe-runs"), "cleanup", "--tracking-uri", uri],
                              capture_output=True, text=True, timeout=120)
     assert cleanup.returncode == 0, cleanup.stderr
     assert "2 stale run(s) ended FAILED" in cleanup.stdout, cleanup.stdout
-    runs = client.search_runs([experiment])
-    (parent,) = [r for r in runs if r.data.tags.get(names.SWEEP_PARENT_TAG) == "true"]
-    (child,) = [r for r in runs if r.data.tags.get(names.PARENT_RUN_TAG) == parent.info.run_id]
+    parent, (child,) = _sweep_runs(outputs)
+    assert child.data.tags[names.PARENT_RUN_TAG] == parent.info.run_id
     for run in (parent, child):
         assert run.info.status == "FAILED" and run.info.end_time is not None
         assert f"owner process {job.proc.pid}" in run.data.tags[owner.STALE_TAG]

@@ -103,6 +103,20 @@ def test_a_valid_plugin_key_and_a_sweep_of_plugins_are_checked_per_choice(plugin
         check_overrides(["strategy=heading_bands,location", "++strategy.n_headings=2", "seed=0,1"])
 
 
+def test_the_plugins_an_experiment_picks_are_the_ones_checked():
+    """An experiment's defaults choose plugins the command line does not name: the keys are
+    checked against those (experiment/paper_nclt.yaml: dataset nclt; discovery_study.yaml:
+    strategy location_appearance), not against config.yaml's defaults."""
+    with pytest.raises(UnknownPluginKeyError, match=r"^dataset\.preset: .*dataset plugin 'nclt'"):
+        check_overrides(["experiment=paper_nclt", "dataset.preset=tiny"])
+    check_overrides(["experiment=paper_nclt", "dataset.camera=2"])
+    with pytest.raises(UnknownPluginKeyError, match=r"strategy plugin 'location'"):
+        check_overrides(["strategy.n_appearance=3"])
+    check_overrides(["experiment=discovery_study", "strategy.n_appearance=3"])
+    with pytest.raises(UnknownPluginKeyError, match=r"strategy plugin 'time'"):
+        check_overrides(["experiment=discovery_study", "strategy=time", "strategy.n_appearance=3"])
+
+
 def test_a_composed_extra_key_is_never_dropped(plugin_dist):
     """The original bug: ``+strategy.n_heading=3`` composed, then silently dropped on build."""
     bands_dist(plugin_dist)

@@ -6,8 +6,10 @@ choice (``strategy=locaton``) with the list and a "did you mean", a clashing one
 overrides that pick a side; ``strategy.name=...`` is refused (the choice sets it). Hydra adds
 any ``+strategy.<key>=...`` to the composed config (the plugin's dataclass cannot refuse it),
 and rejects ``strategy.<key>=...`` with a hint to use ``+``. Neither says what the plugin
-accepts. :func:`check_overrides` composes the config the overrides select (each choice of a
-swept plugin group in turn) and, for every override of a plugin key (``dataset.*``,
+accepts. :func:`check_overrides` finds the plugins the overrides select (each choice of a
+swept plugin group; from the command line and ``config.yaml``'s defaults, or by composing the
+config when an experiment or an unusual group override may pick them) and, for every override
+of a plugin key (``dataset.*``,
 ``strategy.*``, ``extractor.*``, ``metrics.<name>.*``, with or without ``+`` / ``++``), fails
 with :class:`~vpcframe.plugins.keys.UnknownPluginKeyError` naming the plugin, its distribution,
 the valid keys and the close ones, or with the plugin's
@@ -125,6 +127,16 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
         (plugin_keys if split and not o.is_delete() else rest).append((o, split))
     if not plugin_keys:
         return
+    chosen = _choices_without_composing(parsed, registry)
+    if chosen is not None:  # the common command line: no composition needed
+        for _, (group, metric, key) in plugin_keys:
+            if metric:
+                section = {"name": metric} if metric in chosen["metrics"] else {}
+                _check_section(registry, group, metric, section, [key])
+                continue
+            for name in chosen.get(group, []):
+                _check_section(registry, group, None, {"name": name}, [key])
+        return
     try:
         variants = _variants([o for o, _ in rest])
     except Exception:  # e.g. a glob() sweep: only Hydra's sweeper can expand it
@@ -138,6 +150,37 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
         for _, (group, metric, key) in plugin_keys:
             section = cfg.metrics.get(metric) if metric else cfg.get(group)
             _check_section(registry, group, metric, section or {}, [key])
+
+
+def _choices_without_composing(parsed: Sequence[Any],
+                               registry: PluginRegistry) -> dict[str, list[str]] | None:
+    """The plugins each plugin group selects (every choice of a swept group), read from the
+    command line and ``config.yaml``'s defaults list, or ``None`` where only a composition can
+    tell: an ``experiment`` (its defaults may pick plugins), a plugin group added, removed or
+    placed with ``+``, ``++``, ``~`` or ``@package``, a swept ``metrics`` list, or a choice that
+    is not a registered plugin's name (a config file in a search path)."""
+    from hydra.core.override_parser.types import OverrideType
+
+    chosen = _default_choices()
+    for o in parsed:
+        if o.is_hydra_override():
+            continue
+        group = o.key_or_group
+        if group == "experiment":
+            return None
+        if group not in GROUP_KIND:
+            continue
+        if o.type != OverrideType.CHANGE or o.package is not None:
+            return None
+        if group == "metrics" and o.is_sweep_override():
+            return None
+        chosen[group] = _choices(o)
+    for group, names in chosen.items():
+        selectable = set(registry.names(GROUP_KIND[group]))
+        if any(name not in selectable for name in names):
+            return None
+    chosen.setdefault("metrics", [])
+    return chosen
 
 
 def _choices(o: Any) -> list[str]:

@@ -43,7 +43,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from vpcframe import storage
 from vpcframe.data import image_io
@@ -252,6 +251,8 @@ def _build(
     workers = num_workers or max(1, min(4, os.cpu_count() or 1))
     kept: list[int] = []
     bad: list[str] = []
+    from tqdm.auto import tqdm  # here: listing the plugins imports this module, not asyncio
+
     reasons: list[str] = []
     tmp = storage.temporary_path(npy)
     check_free_space(npy.parent, _HEADER_BYTES + n * size * size * 3)

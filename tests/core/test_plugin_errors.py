@@ -117,6 +117,23 @@ def test_the_plugins_an_experiment_picks_are_the_ones_checked():
         check_overrides(["experiment=discovery_study", "strategy=time", "strategy.n_appearance=3"])
 
 
+def test_a_preset_yaml_on_the_search_path_is_a_choice_checked_as_its_plugin(tmp_path):
+    """docs/PLUGINS.md: a preset yaml (``defaults: [<entry point>, _self_]``) in a folder given
+    with ``hydra.searchpath`` is selectable, and keys set beside it are checked against the
+    plugin it presets."""
+    (tmp_path / "strategy").mkdir()
+    (tmp_path / "strategy" / "coarse_places.yaml").write_text(
+        "defaults:\n  - location\n  - _self_\nK: 7\n")
+    search = f"hydra.searchpath=[file://{tmp_path}]"
+    check_overrides([search, "strategy=coarse_places", "strategy.K=9", "seed=0,1"])
+    with pytest.raises(UnknownPluginKeyError, match=r"^strategy\.KK: .*strategy plugin 'location'"):
+        check_overrides([search, "strategy=coarse_places", "strategy.KK=9"])
+    with pytest.raises(KeyError, match=r"unknown strategy plugin 'coarse_place'.*'coarse_places'"):
+        check_overrides([search, "strategy=coarse_place"])
+    with pytest.raises(KeyError, match=r"unknown strategy plugin 'coarse_places'"):
+        check_overrides(["strategy=coarse_places"])  # not on the search path: not an option
+
+
 def test_a_composed_extra_key_is_never_dropped(plugin_dist):
     """The original bug: ``+strategy.n_heading=3`` composed, then silently dropped on build."""
     bands_dist(plugin_dist)

@@ -141,15 +141,22 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
         variants = _variants([o for o, _ in rest])
     except Exception:  # e.g. a glob() sweep: only Hydra's sweeper can expand it
         return
+    search = _search_path(parsed)
     for variant in variants:
         try:
             with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
-                cfg = compose(config_name="config", overrides=variant)
+                cfg = compose(config_name="config", overrides=[*variant, *search])
         except Exception:  # Hydra reports its own composition errors, with its own words
             return
         for _, (group, metric, key) in plugin_keys:
             section = cfg.metrics.get(metric) if metric else cfg.get(group)
             _check_section(registry, group, metric, section or {}, [key])
+
+
+def _search_path(parsed: Sequence[Any]) -> list[str]:
+    """The command line's ``hydra.searchpath=[...]`` overrides: the folders or packages whose
+    configs (a plugin's preset yaml, an experiment) join the groups' options."""
+    return [o.input_line for o in parsed if o.key_or_group == "hydra.searchpath"]
 
 
 def _choices_without_composing(parsed: Sequence[Any],
@@ -231,9 +238,12 @@ def check_choices(parsed: Sequence[Any], registry: PluginRegistry) -> None:
     if not any(o.key_or_group == "experiment" for o in parsed):  # an experiment may override them
         chosen += [(group, name) for group, names in _default_choices().items()
                    if group not in {g for g, _ in chosen} for name in names]
+    search = _search_path(parsed)
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
         loader = GlobalHydra.instance().config_loader()
-        options = {group: set(loader.get_group_options(group)) for group in {g for g, _ in chosen}}
+        listed = (lambda g: loader.get_group_options(g, config_name="config", overrides=search)
+                  ) if search else loader.get_group_options
+        options = {group: set(listed(group)) for group in {g for g, _ in chosen}}
     for group, name in chosen:
         if name in options[group]:
             continue

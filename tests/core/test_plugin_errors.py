@@ -16,7 +16,7 @@ import pytest
 from hydra import compose, initialize_config_module
 
 from tests.plugin_sources import strategy_module
-from vpcframe.config.plugin_overrides import check_overrides, check_plugin_sections
+from vpcframe.config.plugin_overrides import check_argv, check_overrides, check_plugin_sections
 from vpcframe.config.store import register_configs
 from vpcframe.plugins.calls import PluginCallError, PluginValueError
 from vpcframe.plugins.keys import UnknownPluginKeyError
@@ -132,6 +132,23 @@ def test_a_preset_yaml_on_the_search_path_is_a_choice_checked_as_its_plugin(tmp_
         check_overrides([search, "strategy=coarse_place"])
     with pytest.raises(KeyError, match=r"unknown strategy plugin 'coarse_places'"):
         check_overrides(["strategy=coarse_places"])  # not on the search path: not an option
+
+
+def test_a_config_dir_joins_the_search_path_of_the_check(tmp_path):
+    """``--config-dir`` (``-cd``) adds a folder as Hydra does: its experiment's plugins are the
+    ones checked, and its presets are choices (the folder's name may hold a space)."""
+    folder = tmp_path / "my configs"
+    (folder / "experiment").mkdir(parents=True)
+    (folder / "experiment" / "by_time.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - override /strategy: time\n")
+    (folder / "strategy").mkdir()
+    (folder / "strategy" / "coarse_places.yaml").write_text("defaults:\n  - location\n  - _self_\n")
+    with pytest.raises(UnknownPluginKeyError, match=r"strategy\.n_appearance: .*plugin 'time'"):
+        check_argv(["--config-dir", str(folder), "experiment=by_time", "strategy.n_appearance=3"])
+    check_argv(["-cd", str(folder), "strategy=coarse_places", "strategy.K=3"])
+    with pytest.raises(UnknownPluginKeyError, match=r"plugin 'location'"):
+        check_argv(["-cd", str(folder), "strategy=coarse_places", "strategy.KK=3"])
+    check_argv(["--config-name", "elsewhere", "strategy.KK=3"])  # another primary config: Hydra's
 
 
 def test_a_composed_extra_key_is_never_dropped(plugin_dist):

@@ -38,7 +38,7 @@ GROUP_KIND = {"dataset": "dataset", "strategy": "strategy", "extractor": "extrac
               "metrics": "metric"}
 
 #: Options of the ``vpcframe`` command after which the config is not ours to re-compose.
-_FOREIGN_CONFIG_OPTIONS = ("config_path", "config_name", "config_dir")
+_FOREIGN_CONFIG_OPTIONS = ("config_path", "config_name")
 
 
 def _check_section(registry: PluginRegistry, group: str, metric: str | None, section: Any,
@@ -102,11 +102,13 @@ def _variants(overrides: Sequence[Any]) -> list[list[str]]:
     return [list(combo) for combo in itertools.product(*options)]
 
 
-def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = None) -> None:
+def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = None,
+                    config_dirs: Sequence[str] = ()) -> None:
     """Check the plugin-key overrides of a ``vpcframe`` command line (see the module docstring).
 
-    Does nothing when no override targets a plugin key, or when the overrides cannot be
-    parsed or composed without them (Hydra then reports its own error).
+    ``config_dirs``: further config folders (``--config-dir``), searched like the command
+    line's ``hydra.searchpath``. Does nothing when no override targets a plugin key, or when
+    the overrides cannot be parsed or composed without them (Hydra then reports its own error).
     """
     from hydra import compose, initialize_config_module
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -120,7 +122,8 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
     from vpcframe.config.store import register_configs
 
     register_configs(registry)
-    check_choices(parsed, registry)
+    search = _search_path(parsed, config_dirs)
+    check_choices(parsed, registry, search)
     plugin_keys, rest = [], []
     for o in parsed:
         split = None if (o.is_hydra_override() or o.package is not None) else _split_key(o.key_or_group)
@@ -141,7 +144,6 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
         variants = _variants([o for o, _ in rest])
     except Exception:  # e.g. a glob() sweep: only Hydra's sweeper can expand it
         return
-    search = _search_path(parsed)
     for variant in variants:
         try:
             with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
@@ -153,10 +155,20 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
             _check_section(registry, group, metric, section or {}, [key])
 
 
-def _search_path(parsed: Sequence[Any]) -> list[str]:
-    """The command line's ``hydra.searchpath=[...]`` overrides: the folders or packages whose
-    configs (a plugin's preset yaml, an experiment) join the groups' options."""
-    return [o.input_line for o in parsed if o.key_or_group == "hydra.searchpath"]
+def _search_path(parsed: Sequence[Any], config_dirs: Sequence[str] = ()) -> list[str]:
+    """One ``hydra.searchpath=[...]`` override (or none) with the command line's search path
+    and the folders ``config_dirs``: where configs (a plugin's preset yaml, an experiment) join
+    the groups' options."""
+    entries: list[str] = []
+    for o in parsed:
+        if o.key_or_group == "hydra.searchpath":
+            value = o.value()
+            entries = [str(v) for v in (value if isinstance(value, list) else [value])]
+    entries += [f"file://{os.path.abspath(d)}" for d in config_dirs]  # as Hydra adds it
+    if not entries:
+        return []
+    quoted = ("'" + e.replace("\\", "\\\\").replace("'", "\\'") + "'" for e in entries)
+    return [f"hydra.searchpath=[{','.join(quoted)}]"]
 
 
 def _choices_without_composing(parsed: Sequence[Any],
@@ -224,10 +236,12 @@ def _default_choices() -> dict[str, list[str]]:
     return out
 
 
-def check_choices(parsed: Sequence[Any], registry: PluginRegistry) -> None:
+def check_choices(parsed: Sequence[Any], registry: PluginRegistry,
+                  search: Sequence[str] = ()) -> None:
     """Every plugin chosen on the command line (``strategy=X``, ``metrics=[...]``, swept or not)
     is an option of its group; else the registry's error: unknown (the list and the close
-    names), clashing (the overrides that pick each side), broken."""
+    names), clashing (the overrides that pick each side), broken. ``search``: the
+    ``hydra.searchpath`` override whose configs are options too (:func:`_search_path`)."""
     from hydra import initialize_config_module
     from hydra.core.config_store import ConfigStore
     from hydra.core.global_hydra import GlobalHydra
@@ -238,10 +252,9 @@ def check_choices(parsed: Sequence[Any], registry: PluginRegistry) -> None:
     if not any(o.key_or_group == "experiment" for o in parsed):  # an experiment may override them
         chosen += [(group, name) for group, names in _default_choices().items()
                    if group not in {g for g, _ in chosen} for name in names]
-    search = _search_path(parsed)
     with initialize_config_module(version_base="1.3", config_module="vpcframe.conf"):
         loader = GlobalHydra.instance().config_loader()
-        listed = (lambda g: loader.get_group_options(g, config_name="config", overrides=search)
+        listed = (lambda g: loader.get_group_options(g, config_name="config", overrides=list(search))
                   ) if search else loader.get_group_options
         options = {group: set(listed(group)) for group in {g for g, _ in chosen}}
     for group, name in chosen:
@@ -283,7 +296,8 @@ def apply_plugin_switches(argv: Sequence[str]) -> None:
 
 def check_argv(argv: Sequence[str], registry: PluginRegistry | None = None) -> None:
     """:func:`check_overrides` on a ``vpcframe`` command line (``sys.argv[1:]``), unless it
-    names another config (``--config-path/-cp``, ``--config-name/-cn``, ``--config-dir/-cd``)."""
+    names another primary config (``--config-path/-cp``, ``--config-name/-cn``); a
+    ``--config-dir/-cd`` folder joins the search path."""
     from hydra._internal.utils import get_args_parser
 
     try:
@@ -292,4 +306,4 @@ def check_argv(argv: Sequence[str], registry: PluginRegistry | None = None) -> N
         return
     if any(getattr(args, option, None) for option in _FOREIGN_CONFIG_OPTIONS):
         return
-    check_overrides(args.overrides, registry)
+    check_overrides(args.overrides, registry, [args.config_dir] if args.config_dir else [])

@@ -11,13 +11,14 @@ from __future__ import annotations
 import html.parser
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
 import time
 import urllib.request
 from pathlib import Path
+
+from tests.processes import stop_process_group
 
 #: Virtual time the UI gets to fetch and render a page, in milliseconds.
 _BUDGET_MS = 25000
@@ -126,10 +127,5 @@ class UiServer:
 
     def __exit__(self, *exc) -> None:
         if self.proc is not None and self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGTERM)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(30)
+            stop_process_group(self.proc)
         self.proc = None

@@ -21,6 +21,7 @@ import urllib.request
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tests.processes import stop_process_group
 from vpcframe.testing.console import wait_until
 
 _APT_UPDATED = False
@@ -229,15 +230,7 @@ class MlflowServer:
 
     def stop(self) -> None:
         if self.process is not None:
-            try:
-                os.killpg(self.process.pid, signal.SIGTERM)  # the server and its workers
-            except ProcessLookupError:
-                pass
-            try:
-                self.process.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.process.pid, signal.SIGKILL)
-                self.process.wait(timeout=30)
+            stop_process_group(self.process)  # the server and its workers
             self.process = None
         if self.pg_data.exists():
             subprocess.run(["runuser", "-u", "postgres", "--", self.pg_ctl, "-D", str(self.pg_data),

@@ -130,8 +130,10 @@ def check_overrides(overrides: Sequence[str], registry: PluginRegistry | None = 
         (plugin_keys if split and not o.is_delete() else rest).append((o, split))
     if not plugin_keys:
         return
-    chosen = _choices_without_composing(parsed, registry)
-    if chosen is not None:  # the common command line: no composition needed
+    # The common command line needs no composition; a folder of the user's on the search path
+    # may hold anything (a yaml named like a plugin), so with one the config is composed.
+    chosen = None if search else _choices_without_composing(parsed, registry)
+    if chosen is not None:
         for _, (group, metric, key) in plugin_keys:
             if metric:
                 section = {"name": metric} if metric in chosen["metrics"] else {}

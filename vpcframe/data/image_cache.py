@@ -247,12 +247,12 @@ def _build(
     num_workers: int | None,
     progress: bool,
 ) -> CachedImages:
+    from tqdm.auto import tqdm  # here: listing the plugins imports this module, not asyncio
+
     n, size = len(sources), transform.image_size
     workers = num_workers or max(1, min(4, os.cpu_count() or 1))
     kept: list[int] = []
     bad: list[str] = []
-    from tqdm.auto import tqdm  # here: listing the plugins imports this module, not asyncio
-
     reasons: list[str] = []
     tmp = storage.temporary_path(npy)
     check_free_space(npy.parent, _HEADER_BYTES + n * size * size * 3)

@@ -13,7 +13,8 @@
    shared SQLite MLflow store under ``--work``, created before the first round (a user's
    ``outputs/mlflow.db`` exists after the first run; creating it costs ~6 s once).
 3. Records wall time and peak RSS of the whole process tree (``/proc`` polled every 0.1 s:
-   the sum of VmRSS over the process and its descendants), the per-stage seconds (the
+   the sum of VmRSS over the process and its descendants; and, once a second, the sum of
+   their PSS, which counts a page the processes share once), the per-stage seconds (the
    script's JSON; vpcframe's ``[i/7] stage (t=...)`` log lines) and SR@5.
 
 Writes ``bench/end_to_end.md`` (``--out``) with the ratios vpcframe / script.
@@ -82,8 +83,8 @@ def job_env_and_store(work: Path) -> tuple[dict, Path]:
     return env, store
 
 
-def _tree_rss_kb(root_pid: int) -> int:
-    """Sum of VmRSS (kB) of ``root_pid`` and all its descendants."""
+def _tree_pids(root_pid: int) -> list[int]:
+    """``root_pid`` and all its descendants."""
     children: dict[int, list[int]] = {}
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -94,24 +95,45 @@ def _tree_rss_kb(root_pid: int) -> int:
         except (OSError, IndexError, ValueError):
             continue
         children.setdefault(ppid, []).append(int(entry))
-    total, todo = 0, [root_pid]
+    pids, todo = [], [root_pid]
     while todo:
         pid = todo.pop()
+        pids.append(pid)
         todo.extend(children.get(pid, []))
-        try:
-            with open(f"/proc/{pid}/status") as f:
-                for line in f:
-                    if line.startswith("VmRSS:"):
-                        total += int(line.split()[1])
-                        break
-        except OSError:
-            pass
-    return total
+    return pids
+
+
+def _proc_field_kb(path: str, field: str) -> int:
+    try:
+        with open(path) as f:
+            for line in f:
+                if line.startswith(field):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def _tree_rss_kb(root_pid: int) -> int:
+    """Sum of VmRSS (kB) of ``root_pid`` and all its descendants: pages that several of them
+    share (the libraries' code, a memory-mapped cache) count once per process."""
+    return sum(_proc_field_kb(f"/proc/{pid}/status", "VmRSS:") for pid in _tree_pids(root_pid))
+
+
+def _tree_pss_kb(root_pid: int) -> int:
+    """Sum of PSS (kB) of ``root_pid`` and all its descendants: each shared page divided among
+    the processes that map it, so the sum is the memory the tree really holds. Reading
+    ``smaps_rollup`` walks the page tables (~4 ms per GiB mapped): sample it sparingly."""
+    return sum(_proc_field_kb(f"/proc/{pid}/smaps_rollup", "Pss:") for pid in _tree_pids(root_pid))
 
 
 #: The last :func:`run_measured` call's ``wait4`` counters: involuntary / voluntary context
-#: switches and minor / major page faults of the process and the descendants it waited for.
-LAST_COUNTERS: dict[str, int] = {}
+#: switches and minor / major page faults of the process and the descendants it waited for;
+#: and ``pss_gib``, the peak PSS of its process tree (sampled once a second).
+LAST_COUNTERS: dict[str, float] = {}
+
+#: Polls of the process tree between two PSS samples (a poll every 0.1 s).
+_PSS_EVERY = 10
 
 
 def _cpu_jiffies() -> tuple[int, int]:
@@ -131,19 +153,22 @@ def run_measured(cmd: list[str], env: dict, log_path: Path) -> tuple[float, floa
     with open(log_path, "w") as log:
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=log_path.parent)
-        peak = 0
+        peak = peak_pss = polls = 0
         while True:
             pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
             if pid == proc.pid:
                 break
             peak = max(peak, _tree_rss_kb(proc.pid))
+            if polls % _PSS_EVERY == 0:
+                peak_pss = max(peak_pss, _tree_pss_kb(proc.pid))
+            polls += 1
             time.sleep(0.1)
         wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
     LAST_COUNTERS.clear()
     steal1, all1 = _cpu_jiffies()
     LAST_COUNTERS.update(nivcsw=usage.ru_nivcsw, nvcsw=usage.ru_nvcsw, minflt=usage.ru_minflt,
-                         majflt=usage.ru_majflt,
+                         majflt=usage.ru_majflt, pss_gib=round(peak_pss / 2**20, 3),
                          steal_pct=round(100 * (steal1 - steal0) / max(1, all1 - all0), 1))
     return wall, peak / 2**20, usage.ru_utime + usage.ru_stime, proc.returncode
 

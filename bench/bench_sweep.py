@@ -33,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_end_to_end import job_env_and_store, make_world, matched_overrides, run_measured
+from bench_end_to_end import LAST_COUNTERS, job_env_and_store, make_world, matched_overrides, run_measured
 from machine import machine_line
 
 REPO = Path(__file__).resolve().parents[1]
@@ -46,7 +46,7 @@ MODES = {
 
 def run_script_block(args, root: Path, work: Path, env: dict) -> dict:
     """The script once per (strategy, seed), back to back: totals and per-job SR@5."""
-    wall = cpu = rss = 0.0
+    wall = cpu = rss = pss = 0.0
     sr: dict[str, list[float]] = {}
     for strategy in args.strategies:
         for seed in args.seeds:
@@ -60,10 +60,11 @@ def run_script_block(args, root: Path, work: Path, env: dict) -> dict:
             if rc != 0:
                 raise SystemExit(f"script {strategy} seed {seed} failed (rc {rc}): {job / 'log.txt'}")
             wall, cpu, rss = wall + w, cpu + c, max(rss, r)
+            pss = max(pss, LAST_COUNTERS["pss_gib"])
             result = json.loads((job / "result.json").read_text().splitlines()[-1])
             sr.setdefault(strategy, []).append(result["sr_top5"])
             print(f"  script {strategy} seed {seed}: {w:.0f}s SR@5 {result['sr_top5']:.3f}", flush=True)
-    return {"wall": wall, "cpu": cpu, "rss_gib": rss, "sr5": sr}
+    return {"wall": wall, "cpu": cpu, "rss_gib": rss, "pss_gib": pss, "sr5": sr}
 
 
 def run_vpcframe_sweep(args, mode: str, root: Path, work: Path, env: dict) -> dict:
@@ -76,6 +77,7 @@ def run_vpcframe_sweep(args, mode: str, root: Path, work: Path, env: dict) -> di
            f"strategy={','.join(args.strategies)}", f"seed={','.join(map(str, args.seeds))}",
            f"hydra.sweep.dir={job}/sweep", *MODES[mode]]
     wall, rss, cpu, rc = run_measured(cmd, env, job / "log.txt")
+    pss = LAST_COUNTERS["pss_gib"]
     if rc != 0:
         raise SystemExit(f"vpcframe {mode} sweep failed (rc {rc}); see {job / 'log.txt'}")
     sr: dict[str, list[float]] = {}
@@ -88,7 +90,7 @@ def run_vpcframe_sweep(args, mode: str, root: Path, work: Path, env: dict) -> di
     if n != len(args.strategies) * len(args.seeds):
         raise SystemExit(f"vpcframe {mode} sweep wrote {n} metrics.json files; see {job}")
     print(f"  vpcframe {mode}: {wall:.0f}s", flush=True)
-    return {"wall": wall, "cpu": cpu, "rss_gib": rss, "sr5": sr}
+    return {"wall": wall, "cpu": cpu, "rss_gib": rss, "pss_gib": pss, "sr5": sr}
 
 
 def main() -> None:
@@ -136,19 +138,24 @@ def write(args, modes, rounds, started, load0, load1) -> None:
         f"{jobs} jobs: strategies {', '.join(args.strategies)} × seeds "
         f"{', '.join(map(str, args.seeds))}; {args.images} images per session, K={args.K}, "
         f"{args.epochs} epochs, the settings of `bench/bench_end_to_end.py`; cold caches.", "",
-        "| round | what | wall s | CPU s | peak RSS GiB | wall ratio (target ≤ 0.70) | CPU ratio |",
-        "|---|---|---|---|---|---|---|",
+        "*peak RSS*: the most the process tree's VmRSS summed to (a page its processes share, "
+        "such as torch's code, counts once per process); *peak PSS*: the same with each shared "
+        "page divided among them, i.e. the memory the tree held (sampled once a second).", "",
+        "| round | what | wall s | CPU s | peak RSS GiB | peak PSS GiB | wall ratio (target ≤ 0.70) "
+        "| CPU ratio |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     ratios: dict[str, list[float]] = {m: [] for m in modes}
     for r, out in enumerate(rounds):
         base = out["script"]
         lines.append(f"| {r} | script ×{jobs} | {base['wall']:.0f} | {base['cpu']:.0f} | "
-                     f"{base['rss_gib']:.2f} | – | – |")
+                     f"{base['rss_gib']:.2f} | {base.get('pss_gib', float('nan')):.2f} | – | – |")
         for m in modes:
             v = out[m]
             ratios[m].append(v["wall"] / base["wall"])
             lines.append(f"| {r} | vpcframe {m} | {v['wall']:.0f} | {v['cpu']:.0f} | "
-                         f"{v['rss_gib']:.2f} | {ratios[m][-1]:.2f} | {v['cpu'] / base['cpu']:.2f} |")
+                         f"{v['rss_gib']:.2f} | {v.get('pss_gib', float('nan')):.2f} | "
+                         f"{ratios[m][-1]:.2f} | {v['cpu'] / base['cpu']:.2f} |")
     lines += ["", "Median wall ratio: " + ", ".join(
         f"{m} **{statistics.median(v):.2f}**" for m, v in ratios.items()) + ".", "",
         "SR@5 per strategy, mean over the seeds (last round):", "",

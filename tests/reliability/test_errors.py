@@ -32,6 +32,24 @@ def test_validation_error_is_one_line_naming_the_key(tmp_path):
     assert exp is None or not client.search_runs([exp.experiment_id])
 
 
+def test_missing_pretrained_weights_are_one_line_saying_how_to_supply_them(tmp_path):
+    """extractor=alexnet offline (an empty torch hub cache, downloads off): the job stops before
+    any work with the weights error's one line, not a traceback."""
+    env = env_without_tracking(TORCH_HOME=str(tmp_path / "torch_home"))
+    outputs = tmp_path / "outputs"
+    job = run([*TINY, "extractor=alexnet", "extractor.download=false"], outputs, tmp_path / "cache",
+              env=env, timeout=300)
+    assert job.proc.returncode == 1
+    lines = _error_lines(job.stderr)
+    assert len(lines) == 1 and lines[0].startswith(
+        "vpcframe: error: ImageNet weights alexnet-owt-7be5be79.pth are not available"), job.stderr
+    assert "extractor.weights_path=" in lines[0] and "downloads are disabled" in lines[0]
+    assert "Traceback" not in job.stderr and 'File "' not in job.stderr, job.stderr
+    client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
+    exp = client.get_experiment_by_name("vpcframe")
+    assert exp is None or not client.search_runs([exp.experiment_id])  # checked before the run
+
+
 def test_validation_error_traceback_with_hydra_full_error(tmp_path):
     env = env_without_tracking(HYDRA_FULL_ERROR="1")
     job = run([*TINY, "strategy.K=0"], tmp_path / "outputs", tmp_path / "cache", env=env,

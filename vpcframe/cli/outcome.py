@@ -4,8 +4,9 @@
   ends the run ``KILLED`` and writes ``<job_dir>/INTERRUPTED``.
 - Any other exception ends it ``FAILED``, logs ``error.txt`` (the traceback) to the run and
   writes ``<job_dir>/FAILED``.
-- A user error (bad parameter, missing or malformed input, unreachable tracking store, disk
-  full, unwritable folder) reaches the terminal as one line, ``vpcframe: error: <message>``,
+- A user error (bad parameter, missing or malformed input, pretrained weights that are not
+  available offline, unreachable tracking store, disk full, unwritable folder) reaches the
+  terminal as one line, ``vpcframe: error: <message>``,
   through Hydra's compact error path; ``HYDRA_FULL_ERROR=1`` shows the whole traceback.
 
 The marker files hold one line (the reason) and tell a later run, a sweep report or a person
@@ -45,6 +46,9 @@ def is_user_error(exc: BaseException) -> bool:
     """True for errors whose message is the whole story (see the module docstring)."""
     if isinstance(exc, (UserError, ValueError, DataError, TrackingUnreachableError)):
         return True
+    weights = sys.modules.get("vpcframe.extractors.weights")  # loaded with any extractor
+    if weights is not None and isinstance(exc, weights.WeightsError):
+        return True  # pretrained weights missing offline, a weights file unreadable or for another network
     return isinstance(exc, OSError) and exc.errno in _USER_ERRNOS
 
 

@@ -50,6 +50,22 @@ def test_missing_pretrained_weights_are_one_line_saying_how_to_supply_them(tmp_p
     assert exp is None or not client.search_runs([exp.experiment_id])  # checked before the run
 
 
+def test_ranks_that_would_rerun_the_job_are_refused_in_one_line(tmp_path):
+    """trainer.devices=2 with Lightning's default strategy would start rank 1 by running the
+    whole command again (a second MLflow run, the same job folder): refused before any work."""
+    outputs = tmp_path / "outputs"
+    job = run([*TINY, "trainer.devices=2"], outputs, tmp_path / "cache", timeout=300)
+    assert job.proc.returncode == 1
+    lines = _error_lines(job.stderr)
+    assert len(lines) == 1 and lines[0].startswith(
+        "vpcframe: error: trainer.strategy=auto with trainer.devices=2 starts ranks 1..N-1 by "
+        "running the whole vpcframe command again"), job.stderr
+    assert "trainer.strategy=ddp_spawn" in lines[0] and "Traceback" not in job.stderr
+    client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
+    exp = client.get_experiment_by_name("vpcframe")
+    assert exp is None or not client.search_runs([exp.experiment_id])
+
+
 def test_validation_error_traceback_with_hydra_full_error(tmp_path):
     env = env_without_tracking(HYDRA_FULL_ERROR="1")
     job = run([*TINY, "strategy.K=0"], tmp_path / "outputs", tmp_path / "cache", env=env,

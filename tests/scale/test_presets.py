@@ -49,15 +49,15 @@ def test_tune_k_uses_optuna_over_k_and_n_appearance_maximising_the_objective():
     assert cfg.tracking.objective == "test/sr_top5"
 
 
-@pytest.mark.parametrize("trainer, tasks", [("gpu", 1), ("ddp", 2)])
-def test_slurm_gpu_preset_starts_one_task_per_device(trainer, tasks):
+@pytest.mark.parametrize("trainer, gpus", [("gpu", 1), ("ddp", 2)])
+def test_slurm_gpu_preset_starts_one_task_with_the_trainers_gpus(trainer, gpus):
     cfg = composed("hydra/launcher=slurm_gpu", f"trainer={trainer}")
     launcher = OmegaConf.to_container(cfg.hydra.launcher, resolve=True)
     assert launcher["_target_"].endswith("SlurmLauncher")
-    assert launcher["tasks_per_node"] == tasks == launcher["gpus_per_node"]
-    assert cfg.trainer.devices == tasks
+    assert launcher["tasks_per_node"] == 1 and launcher["gpus_per_node"] == gpus
+    assert cfg.trainer.devices == gpus
     more = composed("hydra/launcher=slurm_gpu", "trainer=ddp", "trainer.devices=4")
-    assert OmegaConf.to_container(more.hydra.launcher, resolve=True)["tasks_per_node"] == 4
+    assert OmegaConf.to_container(more.hydra.launcher, resolve=True)["gpus_per_node"] == 4
 
 
 def test_slurm_cpu_preset_and_ddp_presets():
@@ -66,7 +66,7 @@ def test_slurm_cpu_preset_and_ddp_presets():
     assert launcher["partition"] == "debug" and launcher["tasks_per_node"] == 1
     assert launcher["gpus_per_node"] is None and launcher["cpus_per_task"] >= 1
     ddp = composed("trainer=ddp").trainer
-    assert (ddp.accelerator, ddp.strategy, ddp.devices) == ("gpu", "ddp", 2)
+    assert (ddp.accelerator, ddp.strategy, ddp.devices) == ("gpu", "ddp_spawn", 2)
     ddp_cpu = composed("trainer=ddp_cpu").trainer
     assert (ddp_cpu.accelerator, ddp_cpu.strategy, ddp_cpu.devices) == ("cpu", "ddp_spawn", 2)
 

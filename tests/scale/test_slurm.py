@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 from omegaconf import OmegaConf
-from scale_helpers import TINY, run_vpcframe
+from scale_helpers import TINY, check, run_vpcframe
 
 from vpcframe.cli.slurm_preflight import Partition, PreflightError, check_request, slurm_minutes
 
@@ -32,6 +32,9 @@ def test_slurm_time_formats(text, minutes):
     ({"gpus_per_node": 1}, "hydra.launcher.gpus_per_node=1 > 0 GPUs on partition cpu"),
     ({"timeout_min": 120}, "hydra.launcher.timeout_min=120 > MaxTime 60 min on partition cpu"),
     ({"nodes": 2}, "hydra.launcher.nodes=2 > 1 nodes on partition cpu"),
+    ({"cpus_per_task": 1, "tasks_per_node": 2},
+     "hydra.launcher.tasks_per_node=2: each task would run the whole job, with its own MLflow run; "
+     "use 1 task per job and let trainer.strategy=ddp_spawn start the ranks (trainer=ddp)"),
 ])
 def test_a_request_the_partition_cannot_satisfy_names_the_key(request_, line):
     with pytest.raises(PreflightError) as caught:
@@ -68,6 +71,8 @@ def test_a_request_that_fits_passes():
      "hydra.launcher.cpus_per_task={big} > {cpus} CPUs on partition debug"),
     ("hydra.launcher.mem_gb=100000", "hydra.launcher.mem_gb=100000 > "),
     ("hydra.launcher.partition=nosuch", "hydra.launcher.partition=nosuch: no such partition"),
+    ("hydra.launcher.tasks_per_node=2", "hydra.launcher.tasks_per_node=2: each task would run the "
+                                        "whole job, with its own MLflow run"),
 ])
 def test_an_oversized_slurm_request_fails_in_one_line_before_submission(
         slurm_cluster, tmp_path, shared_cache, override, expected):
@@ -93,6 +98,33 @@ def test_an_oversized_slurm_request_fails_in_one_line_before_submission(
         client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
         exp = client.get_experiment_by_name("vpcframe")
         assert exp is None or not client.search_runs([exp.experiment_id])
+
+
+@pytest.mark.slow
+@pytest.mark.slurm
+def test_ddp_in_a_slurm_job_spawns_its_ranks_in_one_world_and_keeps_one_run(slurm_cluster, tmp_path,
+                                                                          shared_cache):
+    """One SLURM task, two devices, ddp_spawn (what trainer=ddp with hydra/launcher=slurm_gpu asks
+    for, on CPUs): both ranks join one world (Lightning's SLURM environment would give each a
+    world of its own, from SLURM's task count) and the job keeps one FINISHED run."""
+    from mlflow.tracking import MlflowClient
+
+    from vpcframe.tracking import names
+
+    outputs = tmp_path / "outputs"
+    args = ["-m", *TINY, "seed=0", "hydra/launcher=slurm_cpu", "hydra.launcher.partition=debug",
+            "hydra.launcher.cpus_per_task=2", "hydra.launcher.mem_gb=6", "trainer.num_threads=1",
+            "trainer.accelerator=cpu", "trainer.devices=2", "trainer.strategy=ddp_spawn"]
+    check(run_vpcframe(args, outputs, shared_cache, env=slurm_cluster.env, timeout=900))
+    logs = "".join(p.read_text(errors="replace")
+                   for p in outputs.glob("multiruns/*/*/.submitit/*/*_log.*"))
+    assert "GLOBAL_RANK: 0, MEMBER: 1/2" in logs and "GLOBAL_RANK: 1, MEMBER: 2/2" in logs, logs[-3000:]
+    client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name("vpcframe").experiment_id])
+    jobs = [r for r in runs if r.data.tags.get(names.PARENT_RUN_TAG)]
+    assert len(jobs) == 1 and len(runs) == 2, [r.data.tags.get("mlflow.runName") for r in runs]
+    assert all(r.info.status == "FINISHED" for r in runs)
+    assert "train/loss_epoch" in jobs[0].data.metrics and "test/sr_top5" in jobs[0].data.metrics
 
 
 def _fitting(outputs) -> bool:

@@ -128,6 +128,10 @@ def check_request(launcher: Any, part: Partition) -> None:
     if timeout and part.max_time_min is not None and int(timeout) > part.max_time_min:
         raise PreflightError(f"hydra.launcher.timeout_min={timeout} > MaxTime {part.max_time_min} "
                              f"min {where}")
+    if tasks > 1:  # vpcframe/training/rank_launch.py: the job would fail in every task
+        raise PreflightError(f"hydra.launcher.tasks_per_node={tasks}: each task would run the whole "
+                             "job, with its own MLflow run; use 1 task per job and let "
+                             "trainer.strategy=ddp_spawn start the ranks (trainer=ddp)")
 
 
 def is_slurm_launcher(launcher: Any) -> bool:

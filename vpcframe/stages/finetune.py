@@ -18,6 +18,7 @@ from vpcframe.training import checkpoints
 from vpcframe.training.data import PlaceDataModule
 from vpcframe.training.env_callbacks import callbacks_from_env
 from vpcframe.training.module import PlaceClassifier
+from vpcframe.training.rank_launch import cluster_plugins
 
 log = logging.getLogger(__name__)
 
@@ -76,6 +77,7 @@ def build_trainer(trainer_cfg: TrainerConfig, job_dir: Path, logger: Any | None,
         callbacks=[checkpoint, *extra_callbacks, *callbacks_from_env()],
         default_root_dir=str(job_dir),
         enable_model_summary=False,
+        plugins=cluster_plugins(trainer_cfg) or None,  # spawned ranks: one world, under SLURM too
     )
     return trainer, checkpoint
 

@@ -25,6 +25,7 @@ from vpcframe.tracking.params import job_run_name
 from vpcframe.tracking.redact import Redactor, install_redaction, secrets_of_command_line
 from vpcframe.tracking.slurm import requeued, slurm_tags
 from vpcframe.tracking.sweep_labels import job_params, job_tags, parent_tags
+from vpcframe.training.rank_launch import check_rank_launch
 
 if TYPE_CHECKING:  # mlflow, torch: imported when a run starts, not when a sweep is built
     from vpcframe.tracking.mlflow_run import JobRun
@@ -86,6 +87,7 @@ class Job:
     def validate(self, cfg: DictConfig) -> RunConfig:
         """The run object of ``cfg`` (every parameter checked, before any work)."""
         self.run = load_run(cfg)
+        check_rank_launch(self.run.config.trainer)  # one process owns the run and the folder
         self._tracking = self.run.config.tracking
         offline.apply_server_timeout(self.tracking.server_timeout_s)  # reliab-b #27.3: bounded waits
         self.objective = parse_objective(self.tracking.objective, cfg.metrics)  # direction: #24

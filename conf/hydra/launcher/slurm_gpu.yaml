@@ -1,6 +1,7 @@
-# SLURM through submitit, GPU jobs: one node, one task per GPU (tasks_per_node = gpus_per_node =
-# trainer.devices), which is what Lightning's DDP expects under SLURM. Use with trainer=gpu (one
-# GPU) or trainer=ddp trainer.devices=N:
+# SLURM through submitit, GPU jobs: one node and one task per job, with trainer.devices GPUs
+# (gpus_per_node); with trainer=ddp the job's process spawns one rank per GPU (a task per rank
+# would make every rank a job of its own). Use with trainer=gpu (one GPU) or trainer=ddp
+# trainer.devices=N:
 #   vpcframe -m hydra/launcher=slurm_gpu hydra.launcher.partition=gpu trainer=ddp trainer.devices=2 \
 #     strategy=time,location
 defaults:
@@ -9,7 +10,7 @@ defaults:
 partition: null
 timeout_min: 240
 nodes: 1
-tasks_per_node: ${trainer.devices}
+tasks_per_node: 1
 gpus_per_node: ${trainer.devices}
 cpus_per_task: 8
 mem_gb: 64

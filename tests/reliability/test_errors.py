@@ -50,6 +50,25 @@ def test_missing_pretrained_weights_are_one_line_saying_how_to_supply_them(tmp_p
     assert exp is None or not client.search_runs([exp.experiment_id])  # checked before the run
 
 
+def test_an_unreadable_weights_file_ends_the_run_failed_with_one_line(tmp_path):
+    """extractor.weights_path found at validation but not a state dict: the plugin fails where
+    it builds the network, mid-run; the terminal gets its one line (plugin, call, file), the
+    run ends FAILED with the traceback as error.txt."""
+    junk = tmp_path / "junk.pth"
+    junk.write_bytes(b"not a checkpoint")
+    outputs = tmp_path / "outputs"
+    job = run([*TINY, "extractor=resnet18", "extractor.weights=path", f"extractor.weights_path={junk}"],
+              outputs, tmp_path / "cache", env=env_without_tracking(), timeout=300)
+    assert job.proc.returncode == 1
+    lines = _error_lines(job.stderr)
+    assert len(lines) == 1 and "extractor plugin 'resnet18'" in lines[0], job.stderr
+    assert f"extractor.weights_path: cannot read '{junk}'" in lines[0] and "Traceback" not in job.stderr
+    found = only_run(f"sqlite:///{outputs}/mlflow.db")
+    assert found.info.status == "FAILED"
+    client = MlflowClient(f"sqlite:///{outputs}/mlflow.db")
+    assert "error.txt" in [a.path for a in client.list_artifacts(found.info.run_id)]
+
+
 def test_ranks_that_would_rerun_the_job_are_refused_in_one_line(tmp_path):
     """trainer.devices=2 with Lightning's default strategy would start rank 1 by running the
     whole command again (a second MLflow run, the same job folder): refused before any work."""

@@ -49,6 +49,9 @@ def is_user_error(exc: BaseException) -> bool:
     weights = sys.modules.get("vpcframe.extractors.weights")  # loaded with any extractor
     if weights is not None and isinstance(exc, weights.WeightsError):
         return True  # pretrained weights missing offline, a weights file unreadable or for another network
+    calls = sys.modules.get("vpcframe.plugins.calls")
+    if calls is not None and isinstance(exc, calls.PluginCallError) and exc.__cause__ is not None:
+        return is_user_error(exc.__cause__)  # a plugin stopped by bad input (its message names it)
     return isinstance(exc, OSError) and exc.errno in _USER_ERRNOS
 
 

@@ -195,13 +195,14 @@ def _seed_generators(seed: int) -> None:
 
 def _torch_ready(run: RunConfig) -> None:
     """Before the run's first use of torch, once the sessions are loaded: torch and Lightning
-    imported (:mod:`vpcframe.training.late_imports`), torch's generator seeded with the run's
-    seed and its thread count set (``trainer.num_threads``)."""
+    imported (:mod:`vpcframe.training.late_imports`), the accelerator checked, torch's generator
+    seeded with the run's seed and its thread count set (``trainer.num_threads``)."""
     import_training_libraries(TRAINING_IMPORTS)
     import torch
 
-    from vpcframe.stages.finetune import apply_num_threads
+    from vpcframe.stages.finetune import apply_num_threads, check_accelerator
 
+    check_accelerator(run.config.trainer)  # trainer=gpu on a machine without one: one line
     torch.manual_seed(run.seed)
     apply_num_threads(run.config.trainer)
 

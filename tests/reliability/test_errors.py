@@ -69,6 +69,26 @@ def test_an_unreadable_weights_file_ends_the_run_failed_with_one_line(tmp_path):
     assert "error.txt" in [a.path for a in client.list_artifacts(found.info.run_id)]
 
 
+def test_a_gpu_trainer_without_a_gpu_is_one_line_before_training(tmp_path):
+    """trainer=gpu where torch sees no CUDA device: one line naming the key once torch is
+    loaded (after the sessions, before features and training), not Lightning's traceback."""
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA device")
+    outputs = tmp_path / "outputs"
+    job = run([*TINY, "trainer=gpu"], outputs, tmp_path / "cache", env=env_without_tracking(),
+              timeout=300)
+    assert job.proc.returncode == 1
+    lines = _error_lines(job.stderr)
+    assert lines == ["vpcframe: error: trainer.accelerator=gpu: torch sees no CUDA device on this "
+                     "machine (torch.cuda.is_available() is False); use trainer=cpu, or "
+                     "trainer.accelerator=auto"], job.stderr
+    printed = job.stdout + job.stderr
+    assert "[1/7] load sessions" in printed and "[2/7]" not in printed and "Traceback" not in printed
+    assert only_run(f"sqlite:///{outputs}/mlflow.db").info.status == "FAILED"
+
+
 def test_ranks_that_would_rerun_the_job_are_refused_in_one_line(tmp_path):
     """trainer.devices=2 with Lightning's default strategy would start rank 1 by running the
     whole command again (a second MLflow run, the same job folder): refused before any work."""

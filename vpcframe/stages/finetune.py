@@ -40,6 +40,20 @@ def build_classifier(extractor: Extractor, n_classes: int, model_cfg: ModelConfi
                            augment=augment)
 
 
+def check_accelerator(cfg: TrainerConfig) -> None:
+    """Raise ``ValueError`` (one line) when ``trainer.accelerator`` names a device kind torch
+    cannot see here (``gpu``/``cuda`` without CUDA, ``mps`` without Metal), before the stages
+    that would otherwise fail deep inside Lightning."""
+    accelerator = str(cfg.accelerator).lower()
+    if accelerator in ("gpu", "cuda") and not torch.cuda.is_available():
+        raise ValueError(f"trainer.accelerator={cfg.accelerator}: torch sees no CUDA device on this "
+                         "machine (torch.cuda.is_available() is False); use trainer=cpu, or "
+                         "trainer.accelerator=auto")
+    if accelerator == "mps" and not torch.backends.mps.is_available():
+        raise ValueError(f"trainer.accelerator={cfg.accelerator}: torch sees no Metal (MPS) device on "
+                         "this machine; use trainer=cpu, or trainer.accelerator=auto")
+
+
 def apply_num_threads(cfg: TrainerConfig) -> None:
     """Set torch's intra-op thread count from ``trainer.num_threads`` (no-op when ``None``)."""
     if cfg.num_threads is not None and torch.get_num_threads() != cfg.num_threads:

@@ -114,17 +114,17 @@ def _proc_field_kb(path: str, field: str) -> int:
     return 0
 
 
-def _tree_rss_kb(root_pid: int) -> int:
-    """Sum of VmRSS (kB) of ``root_pid`` and all its descendants: pages that several of them
-    share (the libraries' code, a memory-mapped cache) count once per process."""
-    return sum(_proc_field_kb(f"/proc/{pid}/status", "VmRSS:") for pid in _tree_pids(root_pid))
+def _rss_kb(pids: list[int]) -> int:
+    """Sum of VmRSS (kB) of ``pids``: pages that several of them share (the libraries' code, a
+    memory-mapped cache) count once per process."""
+    return sum(_proc_field_kb(f"/proc/{pid}/status", "VmRSS:") for pid in pids)
 
 
-def _tree_pss_kb(root_pid: int) -> int:
-    """Sum of PSS (kB) of ``root_pid`` and all its descendants: each shared page divided among
-    the processes that map it, so the sum is the memory the tree really holds. Reading
-    ``smaps_rollup`` walks the page tables (~4 ms per GiB mapped): sample it sparingly."""
-    return sum(_proc_field_kb(f"/proc/{pid}/smaps_rollup", "Pss:") for pid in _tree_pids(root_pid))
+def _pss_kb(pids: list[int]) -> int:
+    """Sum of PSS (kB) of ``pids``: each shared page divided among the processes that map it,
+    so the sum is the memory they really hold. Reading ``smaps_rollup`` walks the page tables
+    (~4 ms per GiB mapped): sample it sparingly."""
+    return sum(_proc_field_kb(f"/proc/{pid}/smaps_rollup", "Pss:") for pid in pids)
 
 
 #: The last :func:`run_measured` call's ``wait4`` counters: involuntary / voluntary context
@@ -158,9 +158,10 @@ def run_measured(cmd: list[str], env: dict, log_path: Path) -> tuple[float, floa
             pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
             if pid == proc.pid:
                 break
-            peak = max(peak, _tree_rss_kb(proc.pid))
+            tree = _tree_pids(proc.pid)
+            peak = max(peak, _rss_kb(tree))
             if polls % _PSS_EVERY == 0:
-                peak_pss = max(peak_pss, _tree_pss_kb(proc.pid))
+                peak_pss = max(peak_pss, _pss_kb(tree))
             polls += 1
             time.sleep(0.1)
         wall = time.perf_counter() - t0

@@ -23,9 +23,11 @@ both (a ``+key`` in an experiment yaml) still fails before any work.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from types import MappingProxyType
 from typing import Any
 
 from vpcframe.plugins.errors import selector
@@ -182,7 +184,7 @@ def _choices_without_composing(parsed: Sequence[Any],
     is not a registered plugin's name (a config file in a search path)."""
     from hydra.core.override_parser.types import OverrideType
 
-    chosen = _default_choices()
+    chosen = {group: list(names) for group, names in _default_choices().items()}
     for o in parsed:
         if o.is_hydra_override():
             continue
@@ -222,20 +224,22 @@ def _choices(o: Any) -> list[str]:
     return out
 
 
-def _default_choices() -> dict[str, list[str]]:
-    """The plugin choices of ``vpcframe/conf/config.yaml``'s defaults list, by group."""
+@functools.lru_cache(maxsize=1)
+def _default_choices() -> Mapping[str, tuple[str, ...]]:
+    """The plugin choices of ``vpcframe/conf/config.yaml``'s defaults list, by group (read once
+    a process: the file ships with the package)."""
     from importlib.resources import files
 
     from omegaconf import OmegaConf
 
     defaults = OmegaConf.load(str(files("vpcframe.conf") / "config.yaml")).get("defaults", [])
-    out: dict[str, list[str]] = {}
+    out: dict[str, tuple[str, ...]] = {}
     for item in defaults:
         if hasattr(item, "items"):
             for group, value in item.items():
                 if group in GROUP_KIND and value is not None:
-                    out[group] = [str(v) for v in (value if not isinstance(value, str) else [value])]
-    return out
+                    out[group] = tuple(str(v) for v in (value if not isinstance(value, str) else [value]))
+    return MappingProxyType(out)
 
 
 def check_choices(parsed: Sequence[Any], registry: PluginRegistry,

@@ -47,13 +47,17 @@ def device_count(devices: Any) -> int | None:
     return None
 
 
-def spawns_ranks(trainer: Any) -> bool:
-    """Whether ``trainer`` (the ``trainer`` section) trains on several devices with ranks
-    started inside the job's process."""
+def _several_ranks(trainer: Any) -> bool:
+    """Whether ``trainer`` (the ``trainer`` section) asks for more than one device with a
+    strategy that runs a process per device."""
     count = device_count(trainer.devices)
-    strategy = str(trainer.strategy)
-    return (count is not None and count > 1 and strategy not in SINGLE_PROCESS
-            and any(word in strategy for word in IN_PROCESS_LAUNCH))
+    return count is not None and count > 1 and str(trainer.strategy) not in SINGLE_PROCESS
+
+
+def spawns_ranks(trainer: Any) -> bool:
+    """Whether ``trainer`` trains on several devices with ranks started inside the job's
+    process."""
+    return _several_ranks(trainer) and any(w in str(trainer.strategy) for w in IN_PROCESS_LAUNCH)
 
 
 def check_rank_launch(trainer: Any, environ: Mapping[str, str] | None = None) -> None:
@@ -67,12 +71,10 @@ def check_rank_launch(trainer: Any, environ: Mapping[str, str] | None = None) ->
             "or srun -n): each task would run the whole job, with its own MLflow run, in the same "
             "job folder; start one task per job (hydra.launcher.tasks_per_node=1) and let "
             "trainer.strategy=ddp_spawn start the ranks inside it")
-    count = device_count(trainer.devices)
-    strategy = str(trainer.strategy)
-    if count is None or count <= 1 or strategy in SINGLE_PROCESS or spawns_ranks(trainer):
+    if not _several_ranks(trainer) or spawns_ranks(trainer):
         return
     raise ValueError(
-        f"trainer.strategy={strategy} with trainer.devices={trainer.devices} starts ranks 1..N-1 by "
+        f"trainer.strategy={trainer.strategy} with trainer.devices={trainer.devices} starts ranks 1..N-1 by "
         "running the whole vpcframe command again (Lightning's subprocess launcher): each rank "
         "would create its own MLflow run and write the same job folder; use "
         "trainer.strategy=ddp_spawn (trainer=ddp on GPUs, trainer=ddp_cpu on CPUs)")
